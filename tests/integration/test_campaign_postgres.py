@@ -1,9 +1,6 @@
 """The same engine on PostgreSQL (claims with FOR UPDATE SKIP LOCKED), a fresh database per
 test, dropped after; skipped when no server answers at 127.0.0.1:5432."""
 
-import uuid
-
-import pytest
 import sqlalchemy as sa
 from campaign_testlib import FAST_SETTINGS
 
@@ -11,35 +8,6 @@ from worker.campaign import make_definition
 from worker.db import make_engine, upgrade_schema
 from worker.engine import Worker, create_campaign
 from worker.trajectory_log import read_mcap_summary
-
-ADMIN_URLS = (
-    "postgresql+psycopg://postgres@127.0.0.1:5432/postgres",
-    "postgresql+psycopg://root@127.0.0.1:5432/postgres",
-)
-
-
-@pytest.fixture
-def pg_url():
-    admin = None
-    for url in ADMIN_URLS:
-        eng = sa.create_engine(url, isolation_level="AUTOCOMMIT")
-        try:
-            with eng.connect():
-                admin = eng
-                break
-        except Exception:  # noqa: BLE001 - try the next user, else skip
-            eng.dispose()
-    if admin is None:
-        pytest.skip("no PostgreSQL at 127.0.0.1:5432")
-    name = f"ascent_test_{uuid.uuid4().hex[:12]}"
-    with admin.connect() as c:
-        c.exec_driver_sql(f'CREATE DATABASE "{name}"')
-    try:
-        yield admin.url.set(database=name).render_as_string(hide_password=False)
-    finally:
-        with admin.connect() as c:
-            c.exec_driver_sql(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
-        admin.dispose()
 
 
 def test_campaign_on_postgres(pg_url, tmp_path):

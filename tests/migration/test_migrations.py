@@ -2,51 +2,13 @@
 upgrade / downgrade / upgrade again works on SQLite and PostgreSQL with data surviving a
 downgrade-one / upgrade-one."""
 
-import uuid
 from datetime import datetime
 
-import pytest
 import sqlalchemy as sa
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
 
 from worker.db import Base, downgrade_schema, make_engine, upgrade_schema
-
-PG_ADMIN_URLS = (
-    "postgresql+psycopg://postgres@127.0.0.1:5432/postgres",
-    "postgresql+psycopg://root@127.0.0.1:5432/postgres",
-)
-
-
-def _pg_admin() -> sa.Engine | None:
-    for url in PG_ADMIN_URLS:
-        eng = sa.create_engine(url, isolation_level="AUTOCOMMIT")
-        try:
-            with eng.connect():
-                return eng
-        except Exception:  # noqa: BLE001 - try the next user, else skip
-            eng.dispose()
-    return None
-
-
-@pytest.fixture(params=["sqlite", "postgresql"])
-def db_url(request, tmp_path):
-    if request.param == "sqlite":
-        yield f"sqlite:///{tmp_path / 'm.db'}"
-        return
-    admin = _pg_admin()
-    if admin is None:
-        pytest.skip("no PostgreSQL at 127.0.0.1:5432")
-    name = f"ascent_test_{uuid.uuid4().hex[:12]}"
-    with admin.connect() as c:
-        c.exec_driver_sql(f'CREATE DATABASE "{name}"')
-    url = admin.url.set(database=name).render_as_string(hide_password=False)
-    try:
-        yield url
-    finally:
-        with admin.connect() as c:
-            c.exec_driver_sql(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
-        admin.dispose()
 
 
 def _diffs(url: str) -> list:
