@@ -28,7 +28,8 @@ def _settings(args: argparse.Namespace) -> Any:
 
     try:
         return Settings.from_env(database_url=getattr(args, "db", None),
-                                 data_dir=getattr(args, "data_dir", None))  # fmt: skip
+                                 data_dir=getattr(args, "data_dir", None),
+                                 executor=getattr(args, "executor", None))  # fmt: skip
     except ValidationError as exc:
         from worker.campaign import definition_error
 
@@ -168,9 +169,10 @@ def compare_table(engine: Any, first_id: int, second_id: int) -> str:
 def _run_worker(engine: Any, settings: Any, workers: int | None, campaign_id: int | None,
                 once: bool, progress: Progress | None) -> Any:  # fmt: skip
     from worker.engine import Worker
+    from worker.executors import ExecutorUnavailable
 
     w = Worker(engine, settings.data_dir, workers=workers, lease_s=settings.lease_s,
-               poll_s=settings.poll_s)  # fmt: skip
+               poll_s=settings.poll_s, executor=settings.executor)  # fmt: skip
 
     def _stop(signum: int, _frame: Any) -> None:
         print(f"ascent: signal {signum}: stopping (in-flight runs go back to the queue)",
@@ -180,6 +182,8 @@ def _run_worker(engine: Any, settings: Any, workers: int | None, campaign_id: in
     old = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         return w.run(campaign_id, once=once, on_progress=progress)
+    except ExecutorUnavailable as exc:
+        raise _user_error(f"--executor: {exc}") from None
     finally:
         for s, h in old.items():
             signal.signal(s, h)
@@ -341,6 +345,12 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _executor_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--executor", metavar="local|dask://HOST:PORT",
+                   help="where runs execute: the local process pool (default: ASCENT_EXECUTOR "
+                   "or local) or a dask.distributed scheduler")  # fmt: skip
+
+
 def _store_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--db", metavar="URL", help="database URL (default: ASCENT_DATABASE_URL "
                    "or sqlite:///<data dir>/ascent.db)")  # fmt: skip
@@ -367,12 +377,14 @@ def add_campaign_commands(subparsers: Any) -> None:
     run.add_argument("--kind", choices=("dispersion", "survey"), help="default: dispersion")
     run.add_argument("--name", help="a name for the campaign")
     run.add_argument("--workers", type=_positive_int, help="pool processes (default: CPUs)")
+    _executor_option(run)
     _store_options(run)
     run.set_defaults(func=cmd_campaign_run)
 
     res = csub.add_parser("resume", help="run what is left of a stored campaign")
     res.add_argument("id", type=int)
     res.add_argument("--workers", type=_positive_int)
+    _executor_option(res)
     _store_options(res)
     res.set_defaults(func=cmd_campaign_resume)
 
@@ -411,5 +423,6 @@ def add_campaign_commands(subparsers: Any) -> None:
                                 "campaign until interrupted (SIGINT/SIGTERM).")  # fmt: skip
     wrk.add_argument("--workers", type=_positive_int, help="pool processes (default: CPUs)")
     wrk.add_argument("--once", action="store_true", help="exit when no run is queued or running")
+    _executor_option(wrk)
     _store_options(wrk)
     wrk.set_defaults(func=cmd_worker)

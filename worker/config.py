@@ -7,12 +7,16 @@ A plain pydantic model filled from `os.environ` (no pydantic-settings dependency
 * `ASCENT_MAX_CASES`      the largest campaign accepted                    default 100000
 * `ASCENT_LEASE_S`        how long a claim holds without a heartbeat [s]   default 60
 * `ASCENT_POLL_S`         idle wait of a worker between queue polls [s]    default 0.5
+* `ASCENT_EXECUTOR`       where runs execute: `local` (process pool) or `dask://HOST:PORT`
+                          (a dask.distributed scheduler)                   default `local`
 """
 
 import os
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from worker.executors import parse_executor
 
 ENV_PREFIX = "ASCENT_"
 
@@ -27,6 +31,12 @@ class Settings(BaseModel):
     max_cases: int = Field(100_000, ge=1)
     lease_s: float = Field(60.0, gt=0.0)
     poll_s: float = Field(0.5, gt=0.0)
+    executor: str = "local"
+
+    @field_validator("executor")
+    @classmethod
+    def _executor_spec(cls, v: str) -> str:
+        return parse_executor(v)
 
     @classmethod
     def from_env(cls, **overrides: object) -> "Settings":

@@ -4,37 +4,33 @@
   the draws as typed columns and the `Case` as JSON, and queues one run per (case, method):
   every method flies the same stored case.
 * `Worker` is the main process of a worker: it claims runs with a lease (worker.queue),
-  submits them to a `ProcessPoolExecutor`, heartbeats the leases while they fly, and for each
-  result writes the MCAP file (tmp, fsync, rename) BEFORE committing the row, which counts
-  only if its attempt is still the current one (a refused stale result has its file removed).
+  submits them to its executor (worker.executors: the local process pool, or a Dask
+  cluster), heartbeats the leases while they fly, and for each result writes the MCAP file
+  (tmp, fsync, rename) BEFORE committing the row, which counts only if its attempt is still the
+  current one (a refused stale result has its file removed).
 
 Failures: `RunFailed` (the method's own verdict, deterministic) -> failed at once with its
 reason; another exception -> retried up to `max_attempts`, then failed with its type and
-message; a dead child (`BrokenProcessPool`: the executor breaks entirely) -> the pool is
+message; a dead pool child (`BrokenProcessPool`: the pool breaks entirely) -> the pool is
 rebuilt and every run in flight re-queued, each death counted, failed after `max_attempts`
 deaths; after a break with several runs in flight the worker runs one at a time until those
-suspects have run alone, so a poison case does not use up its bystanders' attempts.
-A run past `task_timeout_s` -> the pool's children are killed (the executor has no per-task
-cancel), the run is marked `timeout`, the others are re-queued uncharged.
+suspects have run alone, so a poison case does not use up its bystanders' attempts. On Dask a
+dead Dask worker's tasks are rescheduled by Dask; a task that Dask gives up on (`KilledWorker`)
+counts as one death of its run. A run past `task_timeout_s` -> marked `timeout`: on Dask its
+task is cancelled; the local pool has no per-task cancel, so its children are killed and the
+other runs re-queued uncharged.
 
-The pool uses the "forkserver" start method with `worker.warmup` preloaded: children are
-forked from a clean server that has already loaded the compiled time loop, so a pool rebuilt
-after a crash starts in milliseconds, and no child inherits this process's database
-connections. The server and the children die with their parent (PR_SET_PDEATHSIG); note that
-Linux ties that to the thread that started the server, so run `Worker.run` in the main thread.
+Run `Worker.run` in the main thread (the local pool's processes die with the thread that
+started them: see `worker.executors.LocalExecutor`).
 """
 
-import contextlib
 import json
 import math
-import multiprocessing
 import os
-import signal
 import sys
 import time
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,6 +52,7 @@ from worker.db import (
     RunStatus,
     utcnow,
 )
+from worker.executors import BROKEN, LOST, Executor, make_executor
 from worker.faults import fault_point
 from worker.methods import MethodSettings, RunFailed, run_method
 
@@ -203,27 +200,11 @@ def sweep_orphan_files(engine: Engine, data_dir: Path, campaign_id: int) -> int:
     return n
 
 
-# --- the task, in a pool child -----------------------------------------------------------------
-def die_with_parent() -> None:
-    """Linux: have the kernel SIGKILL this process when its parent dies (a pool process or
-    the fork server must not outlive a crashed worker main process)."""
-    if sys.platform != "linux":
-        return
-    import ctypes
-
-    with contextlib.suppress(OSError):
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-
-
-def _child_init() -> None:
-    die_with_parent()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the main process decides when to stop
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
+# --- the task, in a pool child or on a Dask worker ---------------------------------------------
 def execute_run(method: str, case_json: dict[str, Any], settings_json: dict[str, Any],
                 metadata: dict[str, str]) -> dict[str, Any]:  # fmt: skip
-    """Fly one run in a pool child: its summary, wall time, details and MCAP bytes."""
+    """Fly one run (in a pool child or on a Dask worker): its summary, wall time, details and
+    MCAP bytes."""
     from worker.trajectory_log import write_mcap_bytes
 
     case = Case.model_validate(case_json)
@@ -272,20 +253,23 @@ class WorkerStats:
 
 
 class Worker:
-    """One worker's main process: claims, pool, leases, results. `run()` until stopped."""
+    """One worker's main process: claims, executor, leases, results. `run()` until stopped.
+
+    `executor`: "local" (a process pool of `workers` processes) or "dask://HOST:PORT" (that
+    scheduler's cluster; `workers` then caps the runs in flight, default its threads)."""
 
     def __init__(self, engine: Engine, data_dir: Path, workers: int | None = None,
                  lease_s: float = 60.0, poll_s: float = 0.5,
-                 log: Callable[[str], None] | None = None) -> None:  # fmt: skip
+                 log: Callable[[str], None] | None = None,
+                 executor: str = "local") -> None:  # fmt: skip
         self.engine = engine
         self.data_dir = Path(data_dir)
-        self.workers = max(1, workers or os.cpu_count() or 1)
+        self.executor: Executor = make_executor(executor, workers)
         self.lease_s = lease_s
         self.poll_s = poll_s
         self.owner = queue.new_owner()
         self.stats = WorkerStats()
         self._log = log or (lambda msg: print(f"ascent worker: {msg}", file=sys.stderr))
-        self._pool: ProcessPoolExecutor | None = None
         self._inflight: dict[Future[dict[str, Any]], InFlight] = {}
         self._definitions: dict[int, CampaignDefinition] = {}
         self._cases: dict[tuple[int, int], dict[str, Any]] = {}
@@ -296,23 +280,6 @@ class Worker:
     def stop(self) -> None:
         self._stop = True
 
-    def _new_pool(self) -> ProcessPoolExecutor:
-        # forkserver: children forked from a clean, preloaded server process, not from this
-        # one (no inherited database connections, no fork of a multi-threaded process)
-        ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["worker.warmup"])
-        return ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_child_init)
-
-    def _kill_pool(self) -> None:
-        pool, self._pool = self._pool, None
-        if pool is None:
-            return
-        # the executor has no per-task cancel: kill its children (private but stable attribute)
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            with contextlib.suppress(ProcessLookupError, OSError, ValueError):  # already gone
-                proc.kill()
-        pool.shutdown(wait=False, cancel_futures=True)
-
     def _definition(self, campaign_id: int) -> CampaignDefinition:
         if campaign_id not in self._definitions:
             self._definitions[campaign_id] = load_definition(self.engine, campaign_id)
@@ -322,8 +289,7 @@ class Worker:
             on_progress: ProgressFn | None = None) -> WorkerStats:  # fmt: skip
         """Process queued runs (of `campaign_id`, or of any campaign) until stopped; with
         `once`, return when no run is queued or running any more."""
-        self._pool = self._new_pool()
-        self._pool.submit(int).result()  # fork server and children up (and warm) before claims
+        self.executor.start()  # processes up (and warm) before claims
         next_maint = 0.0
         try:
             while not self._stop:
@@ -331,7 +297,7 @@ class Worker:
                 if now >= next_maint:
                     self._maintain()
                     next_maint = now + min(self.lease_s / 3.0, 5.0)
-                cap = (1 if self._isolate > 0 else self.workers) - len(self._inflight)
+                cap = (1 if self._isolate > 0 else self.executor.slots) - len(self._inflight)
                 if cap > 0:
                     for c in queue.claim_runs(self.engine, self.owner, cap, self.lease_s,
                                               campaign_id):  # fmt: skip
@@ -361,7 +327,7 @@ class Worker:
         for item in list(self._inflight.values()):
             queue.release(self.engine, item.claim, self.owner)
         self._inflight.clear()
-        self._kill_pool()
+        self.executor.close()
 
     def _maintain(self) -> None:
         n = queue.requeue_lost(self.engine)
@@ -381,11 +347,13 @@ class Worker:
             self._cases[key] = queue.case_json(self.engine, c.campaign_id, c.case_index)
         meta = {"campaign_id": str(c.campaign_id), "case_index": str(c.case_index),
                 "attempt": str(c.attempt)}  # fmt: skip
-        assert self._pool is not None
         try:
-            fut = self._pool.submit(execute_run, c.method, self._cases[key],
-                                    d.settings.model_dump(mode="json"), meta)  # fmt: skip
-        except BrokenProcessPool:
+            fut = self.executor.submit(execute_run, c.method, self._cases[key],
+                                       d.settings.model_dump(mode="json"), meta,
+                                       key=f"run-{c.run_id}-attempt-{c.attempt}")  # fmt: skip
+        except Exception as exc:
+            if self.executor.failure_kind(exc) != BROKEN:
+                raise
             queue.release(self.engine, c, self.owner)
             self._handle_break(None)
             return
@@ -397,23 +365,22 @@ class Worker:
         c = item.claim
         try:
             out = fut.result()
-        except BrokenProcessPool:
-            self._handle_break(None)
-            return
-        except RunFailed as exc:
-            del self._inflight[fut]
-            self._isolate = max(0, self._isolate - 1)
-            wall = time.monotonic() - item.started
-            if queue.finish_failed(self.engine, c, self.owner, exc.reason, wall_time_s=wall):
-                self.stats.failed += 1
-            return
         except Exception as exc:  # noqa: BLE001 - any error of a method is recorded, not raised
+            kind = self.executor.failure_kind(exc)
+            if kind == BROKEN:
+                self._handle_break(None)
+                return
             del self._inflight[fut]
             self._isolate = max(0, self._isolate - 1)
+            if isinstance(exc, RunFailed):
+                wall = time.monotonic() - item.started
+                if queue.finish_failed(self.engine, c, self.owner, exc.reason, wall_time_s=wall):
+                    self.stats.failed += 1
+                return
             d = self._definition(c.campaign_id)
             status = queue.retry_or_fail(self.engine, c, self.owner,
                                          f"{type(exc).__name__}: {exc}", d.max_attempts,
-                                         died=False)  # fmt: skip
+                                         died=kind == LOST)  # fmt: skip
             if status == RunStatus.FAILED.value:
                 self.stats.failed += 1
             return
@@ -448,17 +415,13 @@ class Worker:
         self.stats.pool_breaks += 1
         items = dict(self._inflight)
         self._inflight.clear()
-        self._kill_pool()
+        self.executor.restart()
         suspects = 0
         for fut, item in items.items():
             c = item.claim
             d = self._definition(c.campaign_id)
             if timed_out is not None and fut in timed_out:
-                reason = (f"timeout: still running after {item.timeout_s:g} s "
-                          f"(task_timeout_s); its process was killed")  # fmt: skip
-                queue.finish_failed(self.engine, c, self.owner, reason, RunStatus.TIMEOUT,
-                                    wall_time_s=time.monotonic() - item.started)  # fmt: skip
-                self.stats.timeouts += 1
+                self._mark_timeout(item)
             elif timed_out is not None:
                 queue.release(self.engine, c, self.owner)  # a bystander of the timeout kill
             else:
@@ -473,13 +436,27 @@ class Worker:
                       "pool rebuilt")  # fmt: skip
         if suspects > 1:
             self._isolate = max(self._isolate, suspects)
-        self._pool = self._new_pool()
+
+    def _mark_timeout(self, item: InFlight) -> None:
+        reason = (f"timeout: still running after {item.timeout_s:g} s (task_timeout_s); "
+                  f"its task was stopped ({self.executor.name} executor)")  # fmt: skip
+        queue.finish_failed(self.engine, item.claim, self.owner, reason, RunStatus.TIMEOUT,
+                            wall_time_s=time.monotonic() - item.started)  # fmt: skip
+        self.stats.timeouts += 1
 
     def _check_timeouts(self) -> None:
         now = time.monotonic()
         late = {f for f, i in self._inflight.items()
                 if now - i.started > i.timeout_s and not f.done()}  # fmt: skip
-        if late:
-            ids = sorted(self._inflight[f].claim.run_id for f in late)
+        if not late:
+            return
+        ids = sorted(self._inflight[f].claim.run_id for f in late)
+        if self.executor.cancel_kills_all:
             self._log(f"run(s) {ids} exceeded task_timeout_s: killing the pool")
             self._handle_break(late)
+            return
+        self._log(f"run(s) {ids} exceeded task_timeout_s: cancelling")
+        for fut in late:
+            item = self._inflight.pop(fut)
+            self.executor.cancel(fut)
+            self._mark_timeout(item)

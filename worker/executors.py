@@ -1,0 +1,246 @@
+"""Where a worker's runs execute: the local process pool or a Dask cluster, behind one interface.
+
+`make_executor(spec, workers)` gives a `LocalExecutor` for `local` and a `DaskExecutor` for
+`dask://HOST:PORT`. Both run the same task function (`worker.engine.execute_run`) and return
+`concurrent.futures` futures whose results (summary, details, MCAP bytes) come back to the
+worker's main process, which alone writes the database and the data directory.
+
+How each loses a process, as `failure_kind(exc)` tells the engine:
+
+* local: a dead child breaks the whole pool (`BrokenProcessPool` on every future in flight:
+  `BROKEN`); the pool has no per-task cancel, so a timeout kills every child (`restart`).
+* Dask: a dead Dask worker's tasks are rescheduled by the scheduler itself, invisibly to us,
+  until a task has been on `distributed.scheduler.allowed-failures` dead workers (default 3):
+  then its future raises `KilledWorker` (`LOST`: counted as one death of that run only). A
+  timeout cancels that one future and restarts the Dask worker running it (through its
+  nanny: a Python thread cannot be interrupted). Exceptions raised by a method are not retried
+  by Dask (`retries=0`): the engine's queue counts them against `max_attempts` exactly as for
+  the local pool, with the reason stored.
+"""
+
+import contextlib
+import multiprocessing
+import os
+import signal
+import sys
+import uuid
+from collections.abc import Callable
+from concurrent.futures import CancelledError, Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Literal, Protocol
+
+FailureKind = Literal["broken", "lost"] | None
+BROKEN: FailureKind = "broken"  # every run in flight is lost; the executor was restarted
+LOST: FailureKind = "lost"  # this run's process died (more often than the executor retries)
+DASK_SCHEME = "dask://"
+CONNECT_TIMEOUT_S = 10.0  # to the Dask scheduler
+
+
+class ExecutorSpecError(ValueError):
+    """An executor setting that is neither `local` nor `dask://HOST:PORT`."""
+
+
+class ExecutorUnavailable(RuntimeError):
+    """The executor could not be reached (no Dask scheduler at the address)."""
+
+
+def parse_executor(spec: str) -> str:
+    """Validate an executor spec; returns it ("local" or "dask://HOST:PORT")."""
+    if spec == "local":
+        return spec
+    if spec.startswith(DASK_SCHEME):
+        host, _, port = spec[len(DASK_SCHEME) :].rpartition(":")
+        if host and port.isdigit() and 0 < int(port) < 65536:
+            return spec
+    raise ExecutorSpecError(f"{spec!r}: expected 'local' or 'dask://HOST:PORT'")
+
+
+def warm_up() -> None:
+    """Load the compiled time loop with one short flight (an optimization only: errors are
+    left to the real runs to report). Called in the fork server and on each Dask worker."""
+    if os.environ.get("ASCENT_NO_WARMUP") == "1":
+        return
+    from sim_core import constants as C
+    from sim_core.case import Case
+    from worker.methods import MethodSettings, run_method
+
+    with contextlib.suppress(Exception):
+        run_method("openloop", Case(), MethodSettings(
+            alpha_table_deg=tuple(C.ALPHA_TABLE_NOMINAL_DEG),
+            meco_velocity_fps=C.MECO_VELOCITY_NOMINAL_FPS))  # fmt: skip
+
+
+class Executor(Protocol):
+    """What the engine needs of an executor."""
+
+    name: str
+    cancel_kills_all: bool  # a timeout's cancel also stops every other run in flight
+
+    @property
+    def slots(self) -> int:
+        """How many runs to keep in flight."""
+
+    def start(self) -> None:
+        """Processes up and warm, before the first claim."""
+
+    def submit(self, fn: Callable[..., Any], *args: Any, key: str) -> Future[Any]: ...
+
+    def failure_kind(self, exc: BaseException) -> FailureKind: ...
+
+    def cancel(self, fut: Future[Any]) -> None:
+        """Stop one run (only if not `cancel_kills_all`)."""
+
+    def restart(self) -> None:
+        """Kill every process and start afresh (after a break, or a timeout's kill)."""
+
+    def close(self) -> None: ...
+
+
+# --- the local process pool --------------------------------------------------------------------
+def die_with_parent() -> None:
+    """Linux: have the kernel SIGKILL this process when its parent dies (a pool process or
+    the fork server must not outlive a crashed worker main process)."""
+    if sys.platform != "linux":
+        return
+    import ctypes
+
+    with contextlib.suppress(OSError):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+
+
+def _child_init() -> None:
+    die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the main process decides when to stop
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+class LocalExecutor:
+    """A `ProcessPoolExecutor` of `workers` processes, "forkserver" start with `worker.warmup`
+    preloaded: children are forked from a clean server that has already loaded the compiled
+    time loop, so a pool rebuilt after a crash starts in milliseconds, and no child inherits
+    the main process's database connections. The server and the children die with their
+    parent (PR_SET_PDEATHSIG); Linux ties that to the thread that started the server, so
+    start the pool from the main thread."""
+
+    name = "local"
+    cancel_kills_all = True
+
+    def __init__(self, workers: int | None = None) -> None:
+        self._workers = max(1, workers or os.cpu_count() or 1)
+        self._pool: ProcessPoolExecutor | None = None
+
+    @property
+    def slots(self) -> int:
+        return self._workers
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["worker.warmup"])
+        return ProcessPoolExecutor(self._workers, mp_context=ctx, initializer=_child_init)
+
+    def start(self) -> None:
+        self._pool = self._new_pool()
+        self._pool.submit(int).result()  # fork server and children up (and warm)
+
+    def submit(self, fn: Callable[..., Any], *args: Any, key: str) -> Future[Any]:
+        if self._pool is None:
+            self._pool = self._new_pool()
+        return self._pool.submit(fn, *args)
+
+    def failure_kind(self, exc: BaseException) -> FailureKind:
+        return BROKEN if isinstance(exc, BrokenProcessPool) else None
+
+    def cancel(self, fut: Future[Any]) -> None:
+        raise NotImplementedError("the process pool cannot cancel a running task: restart()")
+
+    def close(self) -> None:
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        # the executor has no per-task cancel: kill its children (private but stable attribute)
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            with contextlib.suppress(ProcessLookupError, OSError, ValueError):  # already gone
+                proc.kill()
+        pool.shutdown(wait=False, cancel_futures=True)
+
+    def restart(self) -> None:
+        self.close()
+        self._pool = self._new_pool()
+
+
+# --- a Dask cluster ----------------------------------------------------------------------------
+class DaskExecutor:
+    """Tasks on the dask.distributed scheduler at `dask://HOST:PORT`, through its Client's
+    `concurrent.futures` executor (`pure=False`: every submit is a new task, keyed by run and
+    attempt). The Dask workers need this package importable (the same install) and compile
+    the time loop on first use into their own `~/.cache/ascent`."""
+
+    name = "dask"
+    cancel_kills_all = False
+
+    def __init__(self, address: str, workers: int | None = None) -> None:
+        self.address = "tcp://" + parse_executor(address)[len(DASK_SCHEME) :]
+        self._workers = workers
+        self.client: Any = None
+        self._executor: Any = None
+        self._keys: dict[Future[Any], str] = {}
+
+    def start(self) -> None:
+        from distributed import Client
+
+        try:
+            self.client = Client(self.address, set_as_default=False, timeout=CONNECT_TIMEOUT_S)
+        except OSError as exc:
+            raise ExecutorUnavailable(f"no Dask scheduler at {self.address}: {exc}") from None
+        self.client.wait_for_workers(1)
+        self.client.run(warm_up)  # on every Dask worker there now; later ones warm on use
+        self._executor = self.client.get_executor(pure=False, retries=0)
+
+    @property
+    def slots(self) -> int:
+        """`workers` if given, else the cluster's threads now (it may grow or shrink)."""
+        if self._workers:
+            return self._workers
+        info = self.client.scheduler_info(n_workers=-1)
+        return max(1, sum(int(w.get("nthreads", 1)) for w in info["workers"].values()))
+
+    def submit(self, fn: Callable[..., Any], *args: Any, key: str) -> Future[Any]:
+        dask_key = f"{key}-{uuid.uuid4().hex[:8]}"
+        fut: Future[Any] = self._executor.submit(fn, *args, key=dask_key)
+        self._keys[fut] = dask_key
+        fut.add_done_callback(lambda f: self._keys.pop(f, None))
+        return fut
+
+    def failure_kind(self, exc: BaseException) -> FailureKind:
+        from distributed.scheduler import KilledWorker
+
+        # KilledWorker: Dask's allowed-failures used up; CancelledError: not ours (a timeout's
+        # future is dropped before its cancel), the scheduler lost the task
+        return LOST if isinstance(exc, KilledWorker | CancelledError) else None
+
+    def cancel(self, fut: Future[Any]) -> None:
+        key = self._keys.get(fut)
+        where = [w for w, keys in self.client.processing().items() if key in keys]
+        fut.cancel()  # cancels the Dask future (client.cancel) through the executor's callback
+        if where:  # the thread still runs the task: restart its worker process (nanny)
+            self.client.restart_workers(where, raise_for_error=False)
+
+    def restart(self) -> None:
+        raise NotImplementedError("a Dask cluster does not break as a whole")
+
+    def close(self) -> None:
+        if self.client is None:
+            return
+        with contextlib.suppress(Exception):  # the scheduler may be gone already
+            self._executor.shutdown(wait=False)  # cancels the tasks still in flight
+        self.client.close()
+        self.client = None
+
+
+def make_executor(spec: str, workers: int | None = None) -> Executor:
+    """`local` -> the process pool of `workers` processes; `dask://HOST:PORT` -> that
+    scheduler (in flight: `workers` if given, else the cluster's threads)."""
+    spec = parse_executor(spec)
+    if spec == "local":
+        return LocalExecutor(workers)
+    return DaskExecutor(spec, workers)
