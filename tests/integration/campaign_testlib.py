@@ -30,10 +30,13 @@ SUMMARY = ("status", "end_reason", "meco_time_s", "injected_weight_lb", "propell
 
 
 class Store:
-    def __init__(self, root: Path) -> None:
+    """A data directory in `root` and a database: `url` (the `db_url` fixture: SQLite or
+    PostgreSQL), default a SQLite file in the data directory."""
+
+    def __init__(self, root: Path, url: str | None = None) -> None:
         self.data_dir = root / "data"
         self.data_dir.mkdir(parents=True, exist_ok=True)
-        self.url = f"sqlite:///{self.data_dir / 'ascent.db'}"
+        self.url = url or f"sqlite:///{self.data_dir / 'ascent.db'}"
         upgrade_schema(self.url)
         self.engine = make_engine(self.url)
 
@@ -71,7 +74,7 @@ class Store:
 
     def check_invariants(self, cid: int, all_done: bool = False) -> None:
         """No result row without its file, no row pointing at a missing file, every file of a
-        done run readable, no partial (temporary) files, integrity_check ok."""
+        done run readable, no partial (temporary) files, integrity_check ok (SQLite)."""
         runs = self.runs(cid)
         for r in runs:
             if r.status == "done":
@@ -88,9 +91,25 @@ class Store:
         if run_dir.exists():
             tmp = [p.name for p in run_dir.iterdir() if p.name.endswith(".tmp")]
             assert not tmp, f"partial files left: {tmp}"
-        assert self.rows("PRAGMA integrity_check")[0][0] == "ok"
+        if self.url.startswith("sqlite"):
+            assert self.rows("PRAGMA integrity_check")[0][0] == "ok"
         keys = [(r.case_index, r.method) for r in runs]
         assert len(keys) == len(set(keys))
+
+
+def mcap_payload(path: Path) -> tuple[Any, ...]:
+    """Every message of an MCAP log (topic, log time, data bytes) and its metadata without
+    the wall time: what must be identical for the same case flown anywhere."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        messages = tuple((ch.topic, m.log_time, m.data)
+                         for _, ch, m in reader.iter_messages(log_time_order=True))  # fmt: skip
+        meta = tuple(sorted((m.name, tuple(sorted((k, v) for k, v in m.metadata.items()
+                                                  if k != "wall_time_s")))
+                            for m in reader.iter_metadata()))  # fmt: skip
+    return messages, meta
 
 
 def subprocess_env(**extra: str) -> dict[str, str]:

@@ -1,4 +1,5 @@
-"""Campaign integration tests: real SQLite files in tmp_path, real pools, real signals."""
+"""Campaign integration tests: real SQLite files in tmp_path (and real PostgreSQL databases
+for `db_store`), real pools, real signals."""
 
 import os
 
@@ -12,6 +13,14 @@ from campaign_testlib import Store  # noqa: E402
 @pytest.fixture
 def store(tmp_path):
     s = Store(tmp_path)
+    yield s
+    s.engine.dispose()
+
+
+@pytest.fixture
+def db_store(tmp_path, db_url):
+    """A store on SQLite and on PostgreSQL (the storage-relevant tests run on both)."""
+    s = Store(tmp_path, db_url)
     yield s
     s.engine.dispose()
 

@@ -1,0 +1,105 @@
+"""The engine on a real Dask LocalCluster (2 worker processes, TCP on 127.0.0.1): the same
+results bit for bit as the local pool, a Dask worker SIGKILLed mid-campaign loses nothing,
+a hung run is cancelled at its timeout."""
+
+import json
+import os
+import signal
+import threading
+
+# fault_slow's flight time on the Dask workers, which inherit this process's environment
+os.environ["ASCENT_FAULT_SLEEP_S"] = "1.0"
+
+import pytest  # noqa: E402
+from campaign_testlib import Store, mcap_payload, wait_for  # noqa: E402
+
+from worker.engine import Worker  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                     protocol="tcp", dashboard_address=None) as lc,
+        Client(lc) as client,
+    ):  # fmt: skip
+        yield "dask://" + lc.scheduler_address.removeprefix("tcp://"), client
+
+
+def _run(store: Store, cid: int, executor: str = "local") -> Worker:
+    w = Worker(store.engine, store.data_dir, workers=2, lease_s=30, executor=executor)
+    w.run(cid)
+    return w
+
+
+def _details(store: Store, cid: int) -> dict:
+    """The details column (JSON: text through SQLite's raw rows, a dict through PostgreSQL)."""
+    return {(r.case_index, r.method): r.details if isinstance(r.details, dict)
+            else json.loads(r.details) for r in store.runs(cid)}  # fmt: skip
+
+
+def _payloads(store: Store, cid: int) -> dict:
+    return {(r.case_index, r.method): mcap_payload(store.data_dir / r.mcap_path)
+            for r in store.runs(cid)}  # fmt: skip
+
+
+def test_dask_results_identical_to_local_pool(tmp_path, db_url, cluster):
+    """Same seed: the stored summaries, details and every MCAP message are identical."""
+    address, _ = cluster
+    local, dask = Store(tmp_path / "local"), Store(tmp_path / "dask", db_url)
+    cids = [s.create(cases=10, methods=["openloop"], seed=23) for s in (local, dask)]
+    _run(local, cids[0])
+    _run(dask, cids[1], address)
+    for s, cid in zip((local, dask), cids, strict=True):
+        s.check_invariants(cid, all_done=True)
+    assert local.draws(cids[0]) == dask.draws(cids[1])
+    assert local.results(cids[0]) == dask.results(cids[1])
+    assert _details(local, cids[0]) == _details(dask, cids[1])
+    assert _payloads(local, cids[0]) == _payloads(dask, cids[1])
+    dask.engine.dispose()
+
+
+def test_dask_worker_killed_mid_campaign_loses_nothing(store, cluster):
+    """SIGKILL of a Dask worker process running a task: Dask reschedules it; every run is
+    done exactly once, at attempt 1 (the queue never saw the death), one file per run."""
+    address, client = cluster
+    cid = store.create(cases=8, methods=["fault_slow"])  # 1 s per run
+    killed: list[tuple[str, list]] = []
+
+    def kill_one() -> None:
+        busy = wait_for(lambda: {w: k for w, k in client.processing().items() if k}, 120)
+        addr, keys = next(iter(busy.items()))
+        pid = client.run(os.getpid, workers=[addr])[addr]
+        os.kill(pid, signal.SIGKILL)
+        killed.append((addr, keys))
+
+    t = threading.Thread(target=kill_one)
+    t.start()
+    w = _run(store, cid, address)
+    t.join()
+    assert killed and killed[0][1], "no Dask worker was killed while running a task"
+    store.check_invariants(cid, all_done=True)
+    runs = store.runs(cid)
+    assert len(runs) == 8 and all(r.attempt == 1 and r.deaths == 0 for r in runs)
+    files = {p.name for p in (store.data_dir / "campaigns" / str(cid) / "runs").iterdir()}
+    assert files == {r.mcap_path.rsplit("/", 1)[1] for r in runs}
+    assert w.stats.done == 8 and w.stats.refused == 0
+    client.wait_for_workers(2, timeout=60)  # the nanny brought it back
+
+
+def test_dask_hung_run_cancelled_at_its_timeout(store, cluster):
+    address, client = cluster
+    cid = store.create(cases=2, methods=["openloop", "fault_hang"], task_timeout_s=2.0)
+    w = _run(store, cid, address)
+    store.check_invariants(cid)
+    for r in store.runs(cid):
+        if r.method == "fault_hang":
+            assert r.status == "timeout" and "dask executor" in r.failure_reason
+            assert r.wall_time_s >= 2.0
+        else:
+            assert r.status == "done"
+    assert w.stats.timeouts == 2
+    client.wait_for_workers(2, timeout=60)
+    assert not any(client.processing().values())  # the hung threads are gone (restarted)
