@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import pytest
 import sqlalchemy as sa
 
 from sim_core import constants as C
@@ -19,6 +20,8 @@ from worker.engine import create_campaign
 from worker.trajectory_log import read_mcap_summary
 
 REPO = Path(__file__).resolve().parents[2]
+# a test of the store on SQLite and on PostgreSQL (the `store` fixture of conftest.py)
+ON_BOTH_DATABASES = pytest.mark.parametrize("store", ["sqlite", "postgresql"], indirect=True)
 # an explicit open-loop table: the flights need no nominal optimization (seconds, not minutes)
 FAST_SETTINGS = {
     "alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),

@@ -1,5 +1,5 @@
 """Campaign integration tests: real SQLite files in tmp_path (and real PostgreSQL databases
-for `db_store`), real pools, real signals."""
+for the tests marked `ON_BOTH_DATABASES`), real pools, real signals."""
 
 import os
 
@@ -11,16 +11,11 @@ from campaign_testlib import Store  # noqa: E402
 
 
 @pytest.fixture
-def store(tmp_path):
-    s = Store(tmp_path)
-    yield s
-    s.engine.dispose()
-
-
-@pytest.fixture
-def db_store(tmp_path, db_url):
-    """A store on SQLite and on PostgreSQL (the storage-relevant tests run on both)."""
-    s = Store(tmp_path, db_url)
+def store(request, tmp_path):
+    """A store on a SQLite file; parametrized with `ON_BOTH_DATABASES`, also on a fresh
+    PostgreSQL database (the storage-relevant tests)."""
+    db = getattr(request, "param", "sqlite")
+    s = Store(tmp_path, None if db == "sqlite" else request.getfixturevalue("pg_url"))
     yield s
     s.engine.dispose()
 

@@ -1,8 +1,16 @@
 """The engine in this process on real SQLite files and a real process pool: a campaign end to
-end, bad definitions, the MCAP files, poison cases (R4), hangs (R5), determinism (R8)."""
+end, bad definitions, the MCAP files, poison cases (R4), hangs (R5), determinism (R8). The
+storage tests (`ON_BOTH_DATABASES`, `db_url`) also run on PostgreSQL."""
 
 import pytest
-from campaign_testlib import FAST_SETTINGS, Store, kill_group, wait_for, worker_proc
+from campaign_testlib import (
+    FAST_SETTINGS,
+    ON_BOTH_DATABASES,
+    Store,
+    kill_group,
+    wait_for,
+    worker_proc,
+)
 from pydantic import ValidationError
 
 from worker.campaign import CampaignDefinition, definition_error, make_definition
@@ -14,6 +22,7 @@ def run_all(store: Store, cid: int | None = None, workers: int = 2) -> None:
     Worker(store.engine, store.data_dir, workers=workers, lease_s=30).run(cid)
 
 
+@ON_BOTH_DATABASES
 def test_openloop_campaign_end_to_end(store):
     cid = store.create(cases=12, methods=["openloop"])
     run_all(store, cid)
@@ -26,6 +35,7 @@ def test_openloop_campaign_end_to_end(store):
     assert all(row[1] is not None and row[-1]["altitude_gd_ft"] == row[1] for row in d)
 
 
+@ON_BOTH_DATABASES
 def test_mcap_of_a_run_is_readable(store):
     cid = store.create(cases=1, methods=["openloop"])
     run_all(store, cid, workers=1)
@@ -108,10 +118,11 @@ def test_r5_hung_solve_stopped_at_its_timeout(store):
             assert r.status == "done"
 
 
-def test_r8_same_seed_same_draws_and_results(tmp_path):
-    """R8: one worker, two workers, and a worker killed mid-campaign then resumed give
-    identical stored draws and identical results."""
-    stores = [Store(tmp_path / n) for n in ("one", "two", "killed")]
+def test_r8_same_seed_same_draws_and_results(tmp_path, db_url):
+    """R8: one worker, two workers, and a worker killed mid-campaign then resumed (on the
+    database under test: SQLite, PostgreSQL) give identical stored draws and results."""
+    stores = [Store(tmp_path / n, url) for n, url in (("one", None), ("two", None),
+                                                       ("killed", db_url))]  # fmt: skip
     cids = [s.create(cases=16, methods=["openloop"], seed=42) for s in stores]
     run_all(stores[0], cids[0], workers=1)
     run_all(stores[1], cids[1], workers=2)
@@ -127,8 +138,10 @@ def test_r8_same_seed_same_draws_and_results(tmp_path):
     r0, r1, r2 = (st.results(c) for st, c in zip(stores, cids, strict=True))
     assert r0 == r1 == r2
     assert len(r0) == 16
+    stores[2].engine.dispose()
 
 
+@ON_BOTH_DATABASES
 def test_survey_campaign_has_the_27_cases(store):
     from worker.engine import create_campaign
 
@@ -138,6 +151,7 @@ def test_survey_campaign_has_the_27_cases(store):
     assert len(store.runs(cid)) == 27
 
 
+@ON_BOTH_DATABASES
 def test_idempotency_key_gives_one_campaign(store):
     from worker.engine import create_campaign
 

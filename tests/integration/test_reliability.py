@@ -1,5 +1,6 @@
 """Reliability figures R1, R2, R6, R7 (guides/reliability.md) with real worker processes,
-real SIGKILL / SIGSTOP / SIGCONT, and real SQLite files."""
+real SIGKILL / SIGSTOP / SIGCONT, on real SQLite files and (`ON_BOTH_DATABASES`: the
+default-size tests) real PostgreSQL databases."""
 
 import os
 import random
@@ -11,6 +12,7 @@ import time
 
 import pytest
 from campaign_testlib import (
+    ON_BOTH_DATABASES,
     REPO,
     kill_group,
     pool_children,
@@ -69,6 +71,7 @@ def _r1(store, n_cases, min_kills, interval_s):
     return kills
 
 
+@ON_BOTH_DATABASES
 def test_r1_sigkill_pool_children(store):
     """R1 (default size): 60 open-loop cases, 2 pool processes, >= 5 SIGKILLs of pool
     children: every case done once, every file readable, no partial or orphan file. (Sized so
@@ -82,6 +85,7 @@ def test_r1_sigkill_pool_children_200(store):
     _r1(store, 200, 20, (0.3, 1.0))
 
 
+@ON_BOTH_DATABASES
 def test_r2_crash_at_each_save_step(store):
     """R2: the worker's main process dies at each step of saving a result; afterwards every
     run is done once or queued again, no row without its file, no row at a missing file."""
@@ -104,6 +108,7 @@ def test_r2_crash_at_each_save_step(store):
     assert sum(r.deaths for r in runs) == 3  # three crashes before a commit
 
 
+@ON_BOTH_DATABASES
 def test_r6_paused_worker_result_refused(store):
     """R6: a worker SIGSTOPped past its lease; another worker claims and completes the run;
     SIGCONT: the stale worker's late result is refused, its file removed; one result."""
@@ -150,9 +155,11 @@ CLAIMER = textwrap.dedent("""
 """)
 
 
+@ON_BOTH_DATABASES
 def test_r7_concurrent_claims(store):
-    """R7: four processes claim and finish runs of one SQLite database at once: no run is
-    held by two of them, and no "database is locked" reaches a caller."""
+    """R7: four processes claim and finish runs of one database at once: no run is held by
+    two of them, and no "database is locked" reaches a caller (SQLite: BEGIN IMMEDIATE;
+    PostgreSQL: FOR UPDATE SKIP LOCKED)."""
     n = 120
     cid = store.create(cases=n // 2, methods=["openloop", "fault_raise"])
     procs = [subprocess.Popen([sys.executable, "-c", CLAIMER, store.url], cwd=REPO,
