@@ -1,0 +1,120 @@
+"""docker-compose.yml checked without a Docker engine: the services exist, every command parses
+with our CLI (or Dask's), every ASCENT_* variable is a Settings field, health checks and
+volumes are declared, the addresses point at the services that serve them."""
+
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+
+from service.cli import build_parser
+from worker.config import ENV_PREFIX, Settings
+
+REPO = Path(__file__).resolve().parents[2]
+SERVICES = {"api", "worker", "postgres", "dask-scheduler", "dask-worker"}
+HEALTHCHECKED = {"api", "postgres", "dask-scheduler", "dask-worker"}
+# LEAD: these land with branch svc (`ascent serve`, Settings.api_token); when svc is merged,
+# test_pending_svc_parts XPASSes, which fails the suite: then delete its xfail mark.
+PENDING_SVC_COMMANDS = {"api"}
+PENDING_SVC_VARIABLES = {"ASCENT_API_TOKEN"}
+
+
+@pytest.fixture(scope="module")
+def compose() -> dict:
+    return yaml.safe_load((REPO / "docker-compose.yml").read_text())
+
+
+def _parse_command(cmd: list[str]) -> None:
+    """Parse a service's command with the CLI it runs; fails on an unknown subcommand or
+    option (argparse and click exit instead of raising: turned into a test failure)."""
+    if cmd[0] == "ascent":
+        try:
+            build_parser().parse_args(cmd[1:])
+        except SystemExit:
+            pytest.fail(f"`{' '.join(cmd)}` does not parse with service.cli.build_parser")
+        return
+    assert cmd[:2] in (["dask", "scheduler"], ["dask", "worker"]), cmd
+    if cmd[1] == "scheduler":
+        from distributed.cli.dask_scheduler import main as dask_cli
+    else:
+        from distributed.cli.dask_worker import main as dask_cli
+    dask_cli.make_context(" ".join(cmd[:2]), cmd[2:])  # click: raises on a bad option
+
+
+def _variables(service: dict) -> set[str]:
+    return {k for k in service.get("environment", {}) if k.startswith(ENV_PREFIX)}
+
+
+def test_services_and_commands(compose):
+    services = compose["services"]
+    assert set(services) == SERVICES
+    for name, svc in services.items():
+        if "command" in svc and name not in PENDING_SVC_COMMANDS:
+            _parse_command(svc["command"])
+    assert services["worker"]["command"][-2:] == ["--executor", "dask://dask-scheduler:8786"]
+    assert "tcp://dask-scheduler:8786" in services["dask-worker"]["command"]
+    assert services["postgres"]["image"].startswith("postgres:16")
+    assert "container_name" not in services["dask-worker"]  # --scale needs anonymous replicas
+    assert "ports" not in services["dask-worker"]
+
+
+def test_environment_names_are_settings_fields(compose):
+    fields = {ENV_PREFIX + f.upper() for f in Settings.model_fields}
+    used = set().union(*(_variables(s) for s in compose["services"].values()))
+    assert {"ASCENT_DATABASE_URL", "ASCENT_DATA_DIR", "ASCENT_API_TOKEN"} <= used
+    assert used - PENDING_SVC_VARIABLES <= fields, used - fields
+    for name in ("api", "worker"):
+        env = compose["services"][name]["environment"]
+        assert env["ASCENT_DATABASE_URL"].startswith("postgresql+psycopg://")
+        assert "@postgres:5432/" in env["ASCENT_DATABASE_URL"]
+    token = compose["services"]["api"]["environment"]["ASCENT_API_TOKEN"]
+    assert re.fullmatch(r"\$\{ASCENT_API_TOKEN[:?}].*", token)  # from the environment
+
+
+def test_healthchecks_and_dependencies(compose):
+    services = compose["services"]
+    for name in HEALTHCHECKED:
+        assert services[name]["healthcheck"]["test"], name
+    assert "/healthz" in " ".join(services["api"]["healthcheck"]["test"])
+    for name, svc in services.items():
+        for dep, cond in svc.get("depends_on", {}).items():
+            assert dep in services, (name, dep)
+            if cond.get("condition") == "service_healthy":
+                assert dep in HEALTHCHECKED, (name, dep)
+
+
+def test_volumes_declared_and_data_shared(compose):
+    declared = set(compose["volumes"])
+    for name, svc in compose["services"].items():
+        for v in svc.get("volumes", []):
+            source = v.split(":", 1)[0]
+            assert source in declared, (name, v)
+    data = {name for name, s in compose["services"].items() if "ascent-data:/data" in
+            s.get("volumes", [])}  # fmt: skip
+    assert {"api", "worker"} <= data
+    assert all(compose["services"][n]["environment"]["ASCENT_DATA_DIR"] == "/data"
+               for n in ("api", "worker"))  # fmt: skip
+    assert any(v.endswith(":/var/lib/postgresql/data") for v in
+               compose["services"]["postgres"]["volumes"])  # fmt: skip
+
+
+def test_dockerfile_builds_the_package_with_a_compiler():
+    text = (REPO / "Dockerfile").read_text()
+    assert text.startswith("#") and "FROM python:3.11-slim" in text
+    assert re.search(r"apt-get install .*\bgcc\b", text)
+    assert re.search(r"pip install .*-e \.", text)
+    for path in ("migrations", "sim_core", "worker", "service", "alembic.ini"):
+        assert path in text, path
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="LEAD: `ascent serve` and Settings.api_token land with "
+    "branch svc; after merging it this XPASSes (a failure): delete this mark",
+)
+def test_pending_svc_parts(compose):
+    for name in PENDING_SVC_COMMANDS:
+        _parse_command(compose["services"][name]["command"])
+    fields = {ENV_PREFIX + f.upper() for f in Settings.model_fields}
+    assert fields >= PENDING_SVC_VARIABLES
