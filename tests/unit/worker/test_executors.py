@@ -1,0 +1,64 @@
+"""The executor setting: `local` or `dask://HOST:PORT`, refused otherwise with the field named
+(settings, CLI), and the local executor's own contract."""
+
+import subprocess
+import sys
+
+import pytest
+from pydantic import ValidationError
+
+from worker.config import Settings
+from worker.executors import (
+    BROKEN,
+    DaskExecutor,
+    ExecutorSpecError,
+    LocalExecutor,
+    make_executor,
+    parse_executor,
+)
+
+
+@pytest.mark.parametrize("spec", ["local", "dask://127.0.0.1:8786", "dask://dask-scheduler:1"])
+def test_executor_specs_accepted(spec):
+    assert parse_executor(spec) == spec
+    assert Settings.from_env(executor=spec).executor == spec
+
+
+@pytest.mark.parametrize("spec", ["", "dask", "dask://host", "dask://:8786", "dask://h:0",
+                                  "dask://h:x", "tcp://h:8786", "Local"])  # fmt: skip
+def test_bad_executor_specs_refused(spec):
+    with pytest.raises(ExecutorSpecError):
+        parse_executor(spec)
+
+
+def test_executor_from_environment(monkeypatch):
+    monkeypatch.setenv("ASCENT_EXECUTOR", "dask://10.0.0.5:8786")
+    assert Settings.from_env().executor == "dask://10.0.0.5:8786"
+    monkeypatch.setenv("ASCENT_EXECUTOR", "dask:/10.0.0.5")
+    with pytest.raises(ValidationError, match="executor"):
+        Settings.from_env()
+
+
+def test_make_executor_kinds():
+    local = make_executor("local", 3)
+    assert isinstance(local, LocalExecutor) and local.slots == 3 and local.cancel_kills_all
+    dask = make_executor("dask://127.0.0.1:8786", 4)
+    assert isinstance(dask, DaskExecutor) and dask.address == "tcp://127.0.0.1:8786"
+    assert dask.slots == 4 and not dask.cancel_kills_all
+
+
+def test_local_pool_break_is_reported_as_broken():
+    from concurrent.futures.process import BrokenProcessPool
+
+    local = LocalExecutor(1)
+    assert local.failure_kind(BrokenProcessPool("x")) == BROKEN
+    assert local.failure_kind(RuntimeError("x")) is None
+
+
+def test_cli_refuses_a_bad_executor_without_traceback(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "service.cli", "worker", "--once", "--executor",
+                        "dask:127.0.0.1", "--data-dir", str(tmp_path)],
+                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert p.returncode == 2
+    assert "field executor" in p.stderr and "dask://HOST:PORT" in p.stderr
+    assert "Traceback" not in p.stderr
