@@ -62,6 +62,9 @@ services:
   dask-scheduler:
     image: ascent:latest
     command: ["dask", "scheduler", "--port", "8786", "--dashboard-address", ":8787"]
+    environment:
+      # a task goes to a worker only when it has a free thread (run timeouts count from submit)
+      DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION: "1.0"
     ports:
       - "8787:8787"  # the Dask dashboard
     healthcheck:

@@ -13,16 +13,21 @@ How each loses a process, as `failure_kind(exc)` tells the engine:
   until a task has been on `distributed.scheduler.allowed-failures` dead workers (default 3):
   then its future raises `KilledWorker` (`LOST`: counted as one death of that run only). A
   timeout cancels that one future and restarts the Dask worker running it (through its
-  nanny: a Python thread cannot be interrupted). Exceptions raised by a method are not retried
-  by Dask (`retries=0`): the engine's queue counts them against `max_attempts` exactly as for
-  the local pool, with the reason stored.
+  nanny: a Python thread cannot be interrupted). Timeouts count from the submit, so the
+  scheduler should not queue a task behind another on a busy worker: run it with
+  `distributed.scheduler.worker-saturation: 1.0` (docker-compose.yml does). Exceptions
+  raised by a method are not retried by Dask (`retries=0`): the engine's queue counts them
+  against `max_attempts` exactly as for the local pool, with the reason stored.
 """
 
 import contextlib
+import math
 import multiprocessing
 import os
 import signal
 import sys
+import threading
+import time
 import uuid
 from collections.abc import Callable
 from concurrent.futures import CancelledError, Future, ProcessPoolExecutor
@@ -34,6 +39,7 @@ BROKEN: FailureKind = "broken"  # every run in flight is lost; the executor was 
 LOST: FailureKind = "lost"  # this run's process died (more often than the executor retries)
 DASK_SCHEME = "dask://"
 CONNECT_TIMEOUT_S = 10.0  # to the Dask scheduler
+SLOTS_REFRESH_S = 2.0  # how often the cluster's size is asked for
 
 
 class ExecutorSpecError(ValueError):
@@ -56,18 +62,19 @@ def parse_executor(spec: str) -> str:
 
 
 def warm_up() -> None:
-    """Load the compiled time loop with one short flight (an optimization only: errors are
-    left to the real runs to report). Called in the fork server and on each Dask worker."""
+    """One short task end to end (imports, the compiled time loop, the MCAP encoder), so that
+    a process's first real run is not slowed by loading (an optimization only: errors are left
+    to the real runs to report). Called in the fork server and on each Dask worker."""
     if os.environ.get("ASCENT_NO_WARMUP") == "1":
         return
     from sim_core import constants as C
     from sim_core.case import Case
-    from worker.methods import MethodSettings, run_method
+    from worker.engine import execute_run
 
+    settings = {"alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),
+                "meco_velocity_fps": C.MECO_VELOCITY_NOMINAL_FPS}  # fmt: skip
     with contextlib.suppress(Exception):
-        run_method("openloop", Case(), MethodSettings(
-            alpha_table_deg=tuple(C.ALPHA_TABLE_NOMINAL_DEG),
-            meco_velocity_fps=C.MECO_VELOCITY_NOMINAL_FPS))  # fmt: skip
+        execute_run("openloop", Case().model_dump(mode="json"), settings, {})
 
 
 class Executor(Protocol):
@@ -184,6 +191,7 @@ class DaskExecutor:
         self.client: Any = None
         self._executor: Any = None
         self._keys: dict[Future[Any], str] = {}
+        self._slots, self._slots_at = 1, -math.inf
 
     def start(self) -> None:
         from distributed import Client
@@ -198,11 +206,16 @@ class DaskExecutor:
 
     @property
     def slots(self) -> int:
-        """`workers` if given, else the cluster's threads now (it may grow or shrink)."""
+        """`workers` if given, else the cluster's threads (it may grow or shrink: asked of the
+        scheduler at most every `SLOTS_REFRESH_S`)."""
         if self._workers:
             return self._workers
-        info = self.client.scheduler_info(n_workers=-1)
-        return max(1, sum(int(w.get("nthreads", 1)) for w in info["workers"].values()))
+        now = time.monotonic()
+        if now >= self._slots_at + SLOTS_REFRESH_S:
+            info = self.client.scheduler_info(n_workers=-1)
+            self._slots = max(1, sum(int(w.get("nthreads", 1)) for w in info["workers"].values()))
+            self._slots_at = now
+        return self._slots
 
     def submit(self, fn: Callable[..., Any], *args: Any, key: str) -> Future[Any]:
         dask_key = f"{key}-{uuid.uuid4().hex[:8]}"
@@ -222,8 +235,13 @@ class DaskExecutor:
         key = self._keys.get(fut)
         where = [w for w, keys in self.client.processing().items() if key in keys]
         fut.cancel()  # cancels the Dask future (client.cancel) through the executor's callback
-        if where:  # the thread still runs the task: restart its worker process (nanny)
-            self.client.restart_workers(where, raise_for_error=False)
+        if where:  # the thread still runs the task: restart its worker process (nanny), in
+            # the background (a hung thread holds the worker's close for seconds)
+            threading.Thread(target=self._restart_workers, args=(where,), daemon=True).start()
+
+    def _restart_workers(self, addresses: list[str]) -> None:
+        with contextlib.suppress(Exception):  # the worker may be gone, the client closed
+            self.client.restart_workers(addresses, raise_for_error=False)
 
     def restart(self) -> None:
         raise NotImplementedError("a Dask cluster does not break as a whole")

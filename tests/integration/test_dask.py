@@ -11,16 +11,18 @@ import threading
 os.environ["ASCENT_FAULT_SLEEP_S"] = "1.0"
 
 import pytest  # noqa: E402
-from campaign_testlib import Store, mcap_payload, wait_for  # noqa: E402
+from campaign_testlib import Store, cli, mcap_payload, wait_for  # noqa: E402
 
 from worker.engine import Worker  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def cluster():
+    import dask
     from distributed import Client, LocalCluster
 
     with (
+        dask.config.set({"distributed.scheduler.worker-saturation": 1.0}),
         LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                      protocol="tcp", dashboard_address=None) as lc,
         Client(lc) as client,
@@ -59,6 +61,18 @@ def test_dask_results_identical_to_local_pool(tmp_path, db_url, cluster):
     assert _details(local, cids[0]) == _details(dask, cids[1])
     assert _payloads(local, cids[0]) == _payloads(dask, cids[1])
     dask.engine.dispose()
+
+
+def test_cli_worker_with_dask_executor(store, cluster):
+    """`ascent worker --once --executor dask://HOST:PORT` as a user runs it."""
+    address, _ = cluster
+    cid = store.create(cases=4, methods=["openloop"])
+    p = cli("worker", "--once", "--executor", address, "--db", store.url, "--data-dir",
+            str(store.data_dir), logdir=store.data_dir.parent)  # fmt: skip
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    assert "ascent worker: 4 done, 0 failed" in err
+    store.check_invariants(cid, all_done=True)
 
 
 def test_dask_worker_killed_mid_campaign_loses_nothing(store, cluster):
