@@ -11,7 +11,7 @@ import yaml
 from service.cli import build_parser
 from worker.config import ENV_PREFIX, Settings
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 SERVICES = {"api", "worker", "postgres", "dask-scheduler", "dask-worker"}
 HEALTHCHECKED = {"api", "postgres", "dask-scheduler", "dask-worker"}
 # LEAD: these land with branch svc (`ascent serve`, Settings.api_token); when svc is merged,
