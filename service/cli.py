@@ -1,4 +1,4 @@
-"""The `ascent` command line: fly one case now; campaigns and the service later.
+"""The `ascent` command line: fly one case, run campaigns, serve the API (`ascent serve`).
 
 Errors in what the user gave (a bad case file, an unreadable aero table, an out-of-range
 option) end with one line on stderr naming the field and exit code 2, never a traceback.
@@ -12,7 +12,8 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from service.cli_campaign import add_campaign_commands
+from service.cli_campaign import _positive_int, add_campaign_commands
+from service.cli_serve import add_serve_command
 from service.errors import UserError
 from sim_core import constants as C
 from sim_core.aero import AeroTableError, AeroTables, load_tables
@@ -215,6 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--plot", metavar="FILE.png", help="write a plot of the time histories")
     fly.set_defaults(func=cmd_fly)
     add_campaign_commands(sub)
+    add_serve_command(sub, _positive_int)
     return parser
 
 

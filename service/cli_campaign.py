@@ -57,20 +57,6 @@ def _campaign_or_error(engine: Any, campaign_id: int) -> Any:
 
 
 # --- progress and the final table --------------------------------------------------------------
-def method_counts(engine: Any, campaign_id: int) -> dict[str, dict[str, int]]:
-    from worker.db import Run
-
-    out: dict[str, dict[str, int]] = {}
-    with engine.begin() as conn:
-        rows = conn.execute(
-            sa.select(Run.method, Run.status, sa.func.count())
-            .where(Run.campaign_id == campaign_id).group_by(Run.method, Run.status)
-        ).all()  # fmt: skip
-    for method, status, n in rows:
-        out.setdefault(method, {})[status] = int(n)
-    return out
-
-
 class Progress:
     """One line per method on stderr (at most every `every_s`), with an ETA."""
 
@@ -85,17 +71,18 @@ class Progress:
         if not force and now - self.last < self.every_s:
             return
         self.last = now
+        from worker.progress import eta_s, finished, method_counts
+
         counts = method_counts(self.engine, self.cid)
-        finished = {m: sum(n for s, n in c.items() if s not in ("queued", "running"))
-                    for m, c in counts.items()}  # fmt: skip
+        fins = {m: finished(c) for m, c in counts.items()}
         if self.start_done is None:
-            self.start_done = dict(finished)
+            self.start_done = dict(fins)
         elapsed = now - self.t0
         for m, c in counts.items():
             total = sum(c.values())
-            fin = finished[m]
-            rate = (fin - self.start_done.get(m, 0)) / elapsed if elapsed > 0 else 0.0
-            eta = f"{(total - fin) / rate:.0f} s" if rate > 0 else "?"
+            fin = fins[m]
+            t = eta_s(total - fin, fin - self.start_done.get(m, 0), elapsed)
+            eta = "?" if t is None else f"{t:.0f} s"
             print(f"{m:>10s}: {fin}/{total} finished ({c.get('done', 0)} done, "
                   f"{c.get('failed', 0) + c.get('timeout', 0)} failed), "
                   f"{c.get('running', 0)} running, ETA {eta}", file=sys.stderr)  # fmt: skip
@@ -309,6 +296,8 @@ def cmd_campaign_list(args: argparse.Namespace) -> int:
         rows = conn.execute(sa.select(Campaign).order_by(Campaign.id)).all()
     print(f"{'id':>5s} {'status':>9s} {'kind':>10s} {'cases':>6s} {'seed':>8s}  "
           f"{'methods':20s} {'created (UTC)':19s}  name")  # fmt: skip
+    from worker.progress import method_counts
+
     for r in rows:
         counts = method_counts(engine, r.id)
         done = sum(c.get("done", 0) for c in counts.values())

@@ -7,6 +7,8 @@ A plain pydantic model filled from `os.environ` (no pydantic-settings dependency
 * `ASCENT_MAX_CASES`      the largest campaign accepted                    default 100000
 * `ASCENT_LEASE_S`        how long a claim holds without a heartbeat [s]   default 60
 * `ASCENT_POLL_S`         idle wait of a worker between queue polls [s]    default 0.5
+* `ASCENT_API_TOKEN`      bearer token the API requires (empty: no auth)   default empty
+* `ASCENT_MAX_BODY_BYTES` the largest request body the API reads [bytes]   default 1048576
 """
 
 import os
@@ -27,6 +29,8 @@ class Settings(BaseModel):
     max_cases: int = Field(100_000, ge=1)
     lease_s: float = Field(60.0, gt=0.0)
     poll_s: float = Field(0.5, gt=0.0)
+    api_token: str = Field("", repr=False)
+    max_body_bytes: int = Field(1_048_576, ge=1)
 
     @classmethod
     def from_env(cls, **overrides: object) -> "Settings":

@@ -280,7 +280,19 @@ def requeue_lost(engine: Engine) -> int:
                 )  # fmt: skip
             )
             n += res.rowcount
+        _cancel_requeued(conn)
     return n
+
+
+def _cancel_requeued(conn: sa.Connection) -> None:
+    """Runs of a cancelled campaign that went back to the queue (a lost worker, a released
+    claim, a retried error) are cancelled too, not left queued forever."""
+    cancelled = sa.select(Campaign.id).where(Campaign.status == CampaignStatus.CANCELLED.value)
+    conn.execute(
+        sa.update(Run)
+        .where(Run.status == RunStatus.QUEUED.value, Run.campaign_id.in_(cancelled))
+        .values(status=RunStatus.CANCELLED.value, finished_at=utcnow())
+    )
 
 
 def pending_count(engine: Engine, campaign_id: int | None = None) -> int:
@@ -347,3 +359,19 @@ def case_json(engine: Engine, campaign_id: int, case_index: int) -> dict[str, An
                 )  # fmt: skip
             ).scalar_one()
         )
+
+
+def cancel_campaign(engine: Engine, campaign_id: int) -> bool:
+    """Cancel an active campaign: status cancelled, its queued runs cancelled (never claimed
+    again). Runs already flying finish and are recorded; the campaign stays cancelled
+    (`complete_campaigns` and claims only touch active campaigns). False if not active."""
+    with engine.begin() as conn:
+        res = conn.execute(
+            sa.update(Campaign)
+            .where(Campaign.id == campaign_id, Campaign.status.in_(ACTIVE_CAMPAIGNS))
+            .values(status=CampaignStatus.CANCELLED.value, updated_at=utcnow())
+        )
+        if res.rowcount != 1:
+            return False
+        _cancel_requeued(conn)
+    return True

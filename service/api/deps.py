@@ -1,0 +1,62 @@
+"""What routes share: the app's engine and settings, bounded id parameters, JSON-safe values."""
+
+import math
+from datetime import UTC, datetime
+from typing import Annotated, Any
+
+import sqlalchemy as sa
+from fastapi import Depends, HTTPException, Path, Request
+from sqlalchemy.engine import Engine
+
+from worker.config import Settings
+from worker.db import Campaign
+from worker.methods import METHODS
+
+MAX_ID = 2**31 - 1  # ids and indices are 32-bit integer columns
+CampaignId = Annotated[int, Path(ge=1, le=MAX_ID, description="campaign id")]
+CaseIndex = Annotated[int, Path(ge=0, le=MAX_ID, description="case index (0-based)")]
+MethodName = Annotated[str, Path(max_length=64, description="method name, e.g. openloop")]
+
+
+def _engine(request: Request) -> Engine:
+    return request.app.state.engine  # type: ignore[no-any-return]
+
+
+def _settings(request: Request) -> Settings:
+    return request.app.state.settings  # type: ignore[no-any-return]
+
+
+EngineDep = Annotated[Engine, Depends(_engine)]
+SettingsDep = Annotated[Settings, Depends(_settings)]
+
+
+def campaign_or_404(eng: Engine, campaign_id: int) -> Any:
+    """The campaign's row, or a 404 naming it."""
+    with eng.begin() as conn:
+        row = conn.execute(sa.select(Campaign).where(Campaign.id == campaign_id)).first()
+    if row is None:
+        raise HTTPException(404, f"no campaign {campaign_id}")
+    return row
+
+
+def known_method(method: str) -> str:
+    """A method name from a path or query, checked against the registry before any query."""
+    if method not in METHODS:
+        raise HTTPException(404, f"no method {method[:64]!r}; known: {', '.join(sorted(METHODS))}")
+    return method
+
+
+def finite(value: Any) -> Any:
+    """`value` with every non-finite float (NaN: undefined statistic) replaced by None."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [finite(v) for v in value]
+    return value
+
+
+def utc(t: datetime | None) -> datetime | None:
+    """A stored (naive UTC) time as an aware one, so it serializes with its offset."""
+    return t.replace(tzinfo=UTC) if t is not None else None

@@ -1,0 +1,141 @@
+"""`GET /campaigns/{id}/export?format=csv|parquet|json`: one row per run, streamed.
+
+Columns (units in names): campaign_id, case_index, method, status, attempt, failure_reason,
+wall_time_s, the draws (`draw_` + worker.db.DRAW_COLUMNS, e.g. `draw_altitude_gd_ft`: the
+initial state is dispersed, the MECO state is not) and the MECO summary
+(worker.db.SUMMARY_COLUMNS, e.g. `injected_weight_lb`, `altitude_gd_ft` at MECO). Rows are
+read `BATCH_CASES` cases at a time, each batch in its own short transaction (on SQLite every
+transaction holds the write lock), and written out as they come: CSV and JSON as text,
+Parquet as one row group per batch.
+"""
+
+import csv
+import io
+import json
+from collections.abc import Iterator
+from typing import Annotated, Any, Literal
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import sqlalchemy as sa
+from fastapi import APIRouter, Query
+from fastapi.responses import StreamingResponse
+from sqlalchemy.engine import Engine
+
+from service.api import deps
+from service.api.schemas import ErrorOut
+from worker.db import DRAW_COLUMNS, SUMMARY_COLUMNS, CaseRow, Run
+
+router = APIRouter(tags=["export"])
+BATCH_CASES = 500
+RUN_COLUMNS = ("campaign_id", "case_index", "method", "status", "attempt", "failure_reason",
+               "wall_time_s")  # fmt: skip
+COLUMNS = (*RUN_COLUMNS, *(f"draw_{c}" for c in DRAW_COLUMNS), *SUMMARY_COLUMNS)
+MEDIA = {"csv": "text/csv", "json": "application/json",
+         "parquet": "application/vnd.apache.parquet"}  # fmt: skip
+
+
+def _type(column: str) -> pa.DataType:
+    if column in ("campaign_id", "case_index", "attempt"):
+        return pa.int64()
+    if column in ("method", "status", "failure_reason", "end_reason"):
+        return pa.string()
+    if column == "in_target_box":
+        return pa.bool_()
+    return pa.float64()
+
+
+SCHEMA = pa.schema([(c, _type(c)) for c in COLUMNS])
+
+
+def rows(eng: Engine, campaign_id: int, n_cases: int) -> Iterator[list[dict[str, Any]]]:
+    """The campaign's runs joined with their case's draws, in batches of BATCH_CASES cases."""
+    cols = [*(getattr(Run, c) for c in RUN_COLUMNS),
+            *(getattr(CaseRow, c).label(f"draw_{c}") for c in DRAW_COLUMNS),
+            *(getattr(Run, c) for c in SUMMARY_COLUMNS)]  # fmt: skip
+    for start in range(0, n_cases, BATCH_CASES):
+        with eng.begin() as conn:
+            batch = conn.execute(
+                sa.select(*cols)
+                .join(CaseRow, sa.and_(CaseRow.campaign_id == Run.campaign_id,
+                                       CaseRow.case_index == Run.case_index))
+                .where(Run.campaign_id == campaign_id,
+                       Run.case_index >= start, Run.case_index < start + BATCH_CASES)
+                .order_by(Run.case_index, Run.method)
+            ).all()  # fmt: skip
+        yield [deps.finite(dict(r._mapping)) for r in batch]
+
+
+def _csv(batches: Iterator[list[dict[str, Any]]]) -> Iterator[str]:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+    w.writeheader()
+    for batch in batches:
+        w.writerows(batch)
+        yield buf.getvalue()
+        buf.seek(0)
+        buf.truncate()
+    yield buf.getvalue()
+
+
+def _json(batches: Iterator[list[dict[str, Any]]]) -> Iterator[str]:
+    sep = "[\n"
+    for batch in batches:
+        for r in batch:
+            yield sep + json.dumps(r, allow_nan=False)
+            sep = ",\n"
+    yield "[]\n" if sep == "[\n" else "\n]\n"
+
+
+class _Chunks(io.RawIOBase):
+    """A write-only sink that hands out what was written so far (Parquet streamed)."""
+
+    def __init__(self) -> None:
+        self.parts: list[bytes] = []
+        self.position = 0
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, b: Any) -> int:
+        data = bytes(b)
+        self.parts.append(data)
+        self.position += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self.position
+
+    def take(self) -> bytes:
+        out, self.parts = b"".join(self.parts), []
+        return out
+
+
+def _parquet(batches: Iterator[list[dict[str, Any]]]) -> Iterator[bytes]:
+    sink = _Chunks()
+    with pq.ParquetWriter(sink, SCHEMA) as writer:
+        for batch in batches:
+            writer.write_table(pa.Table.from_pylist(batch, schema=SCHEMA))
+            yield sink.take()
+    yield sink.take()
+
+
+@router.get(
+    "/campaigns/{campaign_id}/export",
+    response_class=StreamingResponse,
+    responses={404: {"model": ErrorOut, "description": "no such campaign"},
+               200: {"content": {m: {} for m in MEDIA.values()},
+                     "description": "one row per run: draws and MECO summary"}},
+)  # fmt: skip
+def export_campaign(
+    campaign_id: deps.CampaignId,
+    eng: deps.EngineDep,
+    format: Annotated[Literal["csv", "parquet", "json"], Query()] = "csv",
+) -> StreamingResponse:
+    """Every run of the campaign with its case's draws and MECO summary (units in names)."""
+    row = deps.campaign_or_404(eng, campaign_id)
+    batches = rows(eng, campaign_id, row.n_cases)
+    body = {"csv": _csv, "json": _json, "parquet": _parquet}[format](batches)
+    name = f"campaign{campaign_id}.{format}"
+    disposition = {"Content-Disposition": f'attachment; filename="{name}"'}
+    return StreamingResponse(body, media_type=MEDIA[format], headers=disposition)

@@ -1,0 +1,89 @@
+"""Prometheus metrics at /metrics, read from the database at each scrape (the worker may be
+another process: the database is the one place that knows every run).
+
+* `ascent_runs_done_total{method}`, `ascent_runs_failed_total{method}` (failed or timeout)
+* `ascent_runs_in_flight{method}` (running), `ascent_runs_queued{method}`
+* `ascent_run_duration_seconds{method}`: histogram of the wall time of done runs [s]
+* `ascent_campaigns{status}`
+"""
+
+from collections.abc import Iterator
+from typing import Annotated
+
+import sqlalchemy as sa
+from fastapi import APIRouter, Depends, Request
+from fastapi.responses import Response
+from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
+from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily, HistogramMetricFamily
+from prometheus_client.metrics_core import Metric
+from sqlalchemy.engine import Engine
+
+from worker.db import Campaign, CampaignStatus, Run, RunStatus
+
+router = APIRouter(tags=["health"])
+DURATION_BUCKETS_S = (0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0, 60.0, 120.0, 300.0, 600.0)
+
+
+class StoreCollector:
+    """Run counts and durations per method, campaign counts per status, from the store."""
+
+    def __init__(self, engine: Engine) -> None:
+        self.engine = engine
+
+    def collect(self) -> Iterator[Metric]:
+        wall = Run.wall_time_s
+        with self.engine.begin() as conn:
+            by_status = conn.execute(
+                sa.select(Run.method, Run.status, sa.func.count()).group_by(Run.method, Run.status)
+            ).all()
+            buckets = [sa.func.sum(sa.case((wall <= b, 1), else_=0)) for b in DURATION_BUCKETS_S]
+            durations = conn.execute(
+                sa.select(Run.method, sa.func.count(), sa.func.sum(wall), *buckets)
+                .where(Run.status == RunStatus.DONE.value, wall.is_not(None))
+                .group_by(Run.method)
+            ).all()  # fmt: skip
+            per_status = sa.select(Campaign.status, sa.func.count()).group_by(Campaign.status)
+            campaigns = {s: n for s, n in conn.execute(per_status).all()}
+        per: dict[str, dict[str, int]] = {}
+        for method, status, n in by_status:
+            per.setdefault(method, {})[status] = int(n)
+        done = CounterMetricFamily("ascent_runs_done", "runs finished with a result",
+                                   labels=["method"])  # fmt: skip
+        failed = CounterMetricFamily("ascent_runs_failed", "runs failed or timed out",
+                                     labels=["method"])  # fmt: skip
+        flying = GaugeMetricFamily("ascent_runs_in_flight", "runs claimed by a worker",
+                                   labels=["method"])  # fmt: skip
+        queued = GaugeMetricFamily("ascent_runs_queued", "runs waiting for a worker",
+                                   labels=["method"])  # fmt: skip
+        for method, c in sorted(per.items()):
+            done.add_metric([method], c.get(RunStatus.DONE.value, 0))
+            failed.add_metric([method], c.get("failed", 0) + c.get("timeout", 0))
+            flying.add_metric([method], c.get(RunStatus.RUNNING.value, 0))
+            queued.add_metric([method], c.get(RunStatus.QUEUED.value, 0))
+        hist = HistogramMetricFamily("ascent_run_duration_seconds",
+                                     "wall time of done runs [s]", labels=["method"])  # fmt: skip
+        for method, n, total, *cum in durations:
+            pairs = [(str(b), int(k or 0)) for b, k in zip(DURATION_BUCKETS_S, cum, strict=True)]
+            hist.add_metric([method], [*pairs, ("+Inf", int(n))], float(total or 0.0))
+        camp = GaugeMetricFamily("ascent_campaigns", "campaigns by status", labels=["status"])
+        for s in CampaignStatus:
+            camp.add_metric([s.value], int(campaigns.get(s.value, 0)))
+        yield from (done, failed, flying, queued, hist, camp)
+
+
+def registry(engine: Engine) -> CollectorRegistry:
+    """An app's own registry (tests build several apps in one process)."""
+    reg = CollectorRegistry(auto_describe=False)
+    reg.register(StoreCollector(engine))
+    return reg
+
+
+def _registry(request: Request) -> CollectorRegistry:
+    return request.app.state.metrics  # type: ignore[no-any-return]
+
+
+@router.get("/metrics", response_class=Response,
+            responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}})  # fmt: skip
+def metrics(reg: Annotated[CollectorRegistry, Depends(_registry)]) -> Response:
+    """Prometheus text exposition."""
+    return Response(generate_latest(reg), media_type=CONTENT_TYPE_LATEST)

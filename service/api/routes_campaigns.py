@@ -1,0 +1,192 @@
+"""Campaign routes: submit (idempotent), list, show (counts, progress, ETA, timings), cancel,
+statistics, presets."""
+
+from datetime import datetime
+from typing import Annotated, Any
+
+import sqlalchemy as sa
+from fastapi import APIRouter, Header, HTTPException, Query, Response
+from fastapi.exceptions import RequestValidationError
+from pydantic import ValidationError
+from sqlalchemy.engine import Engine
+
+from service.api import deps
+from service.api.schemas import (
+    CampaignCreated,
+    CampaignLinks,
+    CampaignOut,
+    CampaignPage,
+    CampaignStatusName,
+    CampaignSubmit,
+    ErrorOut,
+    StatsOut,
+)
+from worker import queue
+from worker.campaign import PRESETS, CampaignDefinition, make_definition
+from worker.config import Settings
+from worker.db import Campaign, Run, RunStatus, utcnow
+from worker.engine import create_campaign
+from worker.progress import eta_s, finished, method_counts
+from worker.stats import THESIS_FIGURES, method_stats
+
+router = APIRouter(tags=["campaigns"])
+NOT_FOUND = {404: {"model": ErrorOut, "description": "no such campaign"}}
+IdempotencyKey = Annotated[
+    str | None,
+    Header(max_length=200, pattern=r"^[\x21-\x7e]+$",
+           description="a retried submit with the same key returns the same campaign"),
+]  # fmt: skip
+
+
+def links(campaign_id: int) -> CampaignLinks:
+    base = f"/api/v1/campaigns/{campaign_id}"
+    return CampaignLinks(self=base, cases=f"{base}/cases", stats=f"{base}/stats",
+                         export=f"{base}/export?format=csv", cancel=f"{base}/cancel",
+                         dashboard=f"/campaigns/{campaign_id}")  # fmt: skip
+
+
+def _run_times(eng: Engine, campaign_id: int) -> tuple[dict[str, Any], Any, Any]:
+    """Per-method mean and total wall time of done runs; the first claim, the last finish."""
+    with eng.begin() as conn:
+        rows = conn.execute(
+            sa.select(Run.method, sa.func.avg(Run.wall_time_s), sa.func.sum(Run.wall_time_s))
+            .where(Run.campaign_id == campaign_id, Run.status == RunStatus.DONE.value)
+            .group_by(Run.method)
+        ).all()  # fmt: skip
+        first, last = conn.execute(
+            sa.select(sa.func.min(Run.started_at), sa.func.max(Run.finished_at))
+            .where(Run.campaign_id == campaign_id)
+        ).one()  # fmt: skip
+    timings = {m: {"mean_wall_time_s": mean, "total_wall_time_s": total}
+               for m, mean, total in rows}  # fmt: skip
+    return timings, first, last
+
+
+def campaign_out(eng: Engine, row: Any) -> CampaignOut:
+    """The full view of one campaign row."""
+    counts = method_counts(eng, row.id)
+    methods = list(row.definition.get("methods", []))
+    timings, first, last = _run_times(eng, row.id)
+    total = sum(sum(c.values()) for c in counts.values())
+    fin = sum(finished(c) for c in counts.values())
+    active = row.status in queue.ACTIVE_CAMPAIGNS
+    end: datetime = utcnow() if active or last is None else last
+    elapsed = max(0.0, (end - first).total_seconds()) if first is not None else 0.0
+    remaining = sum(c.get("queued", 0) + c.get("running", 0) for c in counts.values())
+    return CampaignOut(
+        id=row.id, name=row.name, kind=row.kind, seed=row.seed, n_cases=row.n_cases,
+        status=row.status, methods=methods, created_at=deps.utc(row.created_at),
+        updated_at=deps.utc(row.updated_at), definition=row.definition,
+        counts={m: counts.get(m, {}) for m in methods},
+        progress={"runs_total": total, "runs_finished": fin,
+                  "fraction": fin / total if total else 0.0,
+                  "eta_s": eta_s(remaining, fin, elapsed) if active else None,
+                  "elapsed_s": elapsed},
+        timings={m: timings.get(m, {"mean_wall_time_s": None, "total_wall_time_s": None})
+                 for m in methods},
+        links=links(row.id),
+    )  # fmt: skip
+
+
+def _case_limit_error(d: CampaignDefinition, st: Settings) -> None:
+    if d.kind == "dispersion" and d.cases > st.max_cases:
+        raise RequestValidationError([{
+            "loc": ("body", "cases"), "type": "less_than_equal",
+            "msg": f"at most {st.max_cases} cases per campaign (ASCENT_MAX_CASES)",
+        }])  # fmt: skip
+
+
+@router.get("/presets", response_model=dict[str, dict[str, Any]])
+def presets() -> dict[str, dict[str, Any]]:
+    """The preset definitions a submit starts from (the dashboard's form prefills from them)."""
+    return {
+        name: CampaignDefinition.model_construct(**fields).model_dump(mode="json")
+        for name, fields in PRESETS.items()
+    }
+
+
+@router.post(
+    "/campaigns", status_code=201, response_model=CampaignCreated,
+    responses={200: {"model": CampaignCreated, "description": "a retried submit (same key)"},
+               413: {"model": ErrorOut, "description": "body over ASCENT_MAX_BODY_BYTES"}},
+)  # fmt: skip
+def submit_campaign(
+    body: CampaignSubmit,
+    response: Response,
+    eng: deps.EngineDep,
+    st: deps.SettingsDep,
+    idempotency_key: IdempotencyKey = None,
+) -> CampaignCreated:
+    """Queue a campaign: the fields given over the preset (default: thesis). With an
+    `Idempotency-Key` already used, the campaign it created is returned (200)."""
+    if idempotency_key is not None:
+        with eng.begin() as conn:
+            found = conn.execute(
+                sa.select(Campaign.id, Campaign.status)
+                .where(Campaign.idempotency_key == idempotency_key)
+            ).first()  # fmt: skip
+        if found is not None:
+            response.status_code = 200
+            return CampaignCreated(id=found.id, status=found.status, links=links(found.id))
+    given = {k: getattr(body, k) for k in body.model_fields_set if k != "preset"}
+    try:
+        d = make_definition(body.preset, **given)
+        _case_limit_error(d, st)
+        cid = create_campaign(eng, d, idempotency_key)
+    except ValidationError as exc:  # e.g. a dispersion whose draws are not finite
+        raise RequestValidationError(
+            [{"loc": ("body", *e["loc"]), "msg": e["msg"], "type": e["type"]}
+             for e in exc.errors()]
+        ) from None  # fmt: skip
+    except ValueError as exc:
+        raise HTTPException(422, f"campaign definition: {exc}") from None
+    return CampaignCreated(id=cid, status="queued", links=links(cid))
+
+
+@router.get("/campaigns", response_model=CampaignPage)
+def list_campaigns(
+    eng: deps.EngineDep,
+    status: CampaignStatusName | None = None,
+    limit: Annotated[int, Query(ge=1, le=100)] = 20,
+    offset: Annotated[int, Query(ge=0, le=deps.MAX_ID)] = 0,
+) -> CampaignPage:
+    """Campaigns, newest first, optionally of one status."""
+    where = [Campaign.status == status] if status else []
+    with eng.begin() as conn:
+        total = conn.execute(sa.select(sa.func.count()).select_from(Campaign).where(*where))
+        n = int(total.scalar_one())
+        rows = conn.execute(
+            sa.select(Campaign).where(*where).order_by(Campaign.id.desc())
+            .limit(limit).offset(offset)
+        ).all()  # fmt: skip
+    return CampaignPage(items=[campaign_out(eng, r) for r in rows], total=n, limit=limit,
+                        offset=offset)  # fmt: skip
+
+
+@router.get("/campaigns/{campaign_id}", response_model=CampaignOut, responses=NOT_FOUND)
+def get_campaign(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> CampaignOut:
+    """Status, runs per method and status, progress and ETA, wall times."""
+    return campaign_out(eng, deps.campaign_or_404(eng, campaign_id))
+
+
+@router.post(
+    "/campaigns/{campaign_id}/cancel", response_model=CampaignOut,
+    responses=NOT_FOUND | {409: {"model": ErrorOut, "description": "already finished"}},
+)  # fmt: skip
+def cancel_campaign(campaign_id: deps.CampaignId,
+                    eng: deps.EngineDep) -> CampaignOut:  # fmt: skip
+    """Cancel: queued runs are never flown; runs in flight finish and are kept."""
+    deps.campaign_or_404(eng, campaign_id)
+    if not queue.cancel_campaign(eng, campaign_id):
+        row = deps.campaign_or_404(eng, campaign_id)
+        if row.status != "cancelled":
+            raise HTTPException(409, f"campaign {campaign_id} is {row.status}: nothing to cancel")
+    return campaign_out(eng, deps.campaign_or_404(eng, campaign_id))
+
+
+@router.get("/campaigns/{campaign_id}/stats", response_model=StatsOut, responses=NOT_FOUND)
+def campaign_stats(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> Any:
+    """The per-method table (worker.stats), next to the thesis' figures."""
+    deps.campaign_or_404(eng, campaign_id)
+    rows = [deps.finite(s.as_dict()) for s in method_stats(eng, campaign_id)]
+    return {"methods": rows, "thesis": THESIS_FIGURES}

@@ -1,0 +1,169 @@
+"""Response models of the API (units in every field name), so the OpenAPI schema is exact.
+
+The request body of a submit is `CampaignSubmit`: a `worker.campaign.CampaignDefinition` whose
+fields override a preset (default: the thesis preset).
+"""
+
+import dataclasses
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, create_model
+
+from worker.campaign import PRESETS, CampaignDefinition
+from worker.db import CampaignStatus, RunStatus
+from worker.stats import MethodStats
+
+CampaignStatusName = Literal["queued", "running", "done", "failed", "cancelled"]
+RunStatusName = Literal["queued", "running", "done", "failed", "timeout", "cancelled"]
+assert set(CampaignStatusName.__args__) == {s.value for s in CampaignStatus}  # type: ignore[attr-defined]
+assert set(RunStatusName.__args__) == {s.value for s in RunStatus}  # type: ignore[attr-defined]
+
+
+class CampaignSubmit(CampaignDefinition):
+    """A campaign definition; the fields given override the preset's, the others keep it."""
+
+    preset: Literal[tuple(PRESETS)] = "thesis"  # type: ignore[valid-type]
+
+
+class CampaignLinks(BaseModel):
+    self: str
+    cases: str
+    stats: str
+    export: str
+    cancel: str
+    dashboard: str
+
+
+class CampaignCreated(BaseModel):
+    id: int
+    status: CampaignStatusName
+    links: CampaignLinks
+
+
+class MethodCounts(BaseModel):
+    queued: int = 0
+    running: int = 0
+    done: int = 0
+    failed: int = 0
+    timeout: int = 0
+    cancelled: int = 0
+
+
+class CampaignProgress(BaseModel):
+    runs_total: int
+    runs_finished: int
+    fraction: float = Field(ge=0.0, le=1.0, description="runs_finished / runs_total")
+    eta_s: float | None = Field(description="time to finish at the rate so far; null: unknown")
+    elapsed_s: float = Field(description="from the first claim to now (or to the last finish)")
+
+
+class MethodTiming(BaseModel):
+    mean_wall_time_s: float | None
+    total_wall_time_s: float | None
+
+
+class CampaignOut(BaseModel):
+    id: int
+    name: str
+    kind: str
+    seed: int
+    n_cases: int
+    status: CampaignStatusName
+    methods: list[str]
+    created_at: datetime
+    updated_at: datetime
+    definition: dict[str, Any]
+    counts: dict[str, MethodCounts]
+    progress: CampaignProgress
+    timings: dict[str, MethodTiming]
+    links: CampaignLinks
+
+
+class CampaignPage(BaseModel):
+    items: list[CampaignOut]
+    total: int
+    limit: int
+    offset: int
+
+
+class RunBrief(BaseModel):
+    status: RunStatusName
+    end_reason: str | None
+    injected_weight_lb: float | None
+    in_target_box: bool | None
+    wall_time_s: float | None
+
+
+class CaseOut(BaseModel):
+    case_index: int
+    draws: dict[str, float | None]
+    runs: dict[str, RunBrief]
+
+
+class CasePage(BaseModel):
+    items: list[CaseOut]
+    total: int
+    limit: int
+    offset: int
+
+
+class MecoSummary(BaseModel):
+    """The MECO summary of a done run (worker.db.SUMMARY_COLUMNS)."""
+
+    end_reason: str | None
+    meco_time_s: float | None
+    injected_weight_lb: float | None
+    propellant_fraction: float | None
+    perigee_altitude_nmi: float | None
+    apogee_altitude_nmi: float | None
+    altitude_gd_ft: float | None
+    flight_path_i_deg: float | None
+    velocity_i_fps: float | None
+    in_target_box: bool | None
+
+
+class RunLinks(BaseModel):
+    self: str
+    trajectory: str | None = Field(description="the MCAP log, once the run is done")
+
+
+class RunOut(BaseModel):
+    model_config = ConfigDict(protected_namespaces=())
+
+    campaign_id: int
+    case_index: int
+    method: str
+    status: RunStatusName
+    attempt: int
+    failure_reason: str | None
+    wall_time_s: float | None
+    started_at: datetime | None
+    finished_at: datetime | None
+    summary: MecoSummary | None
+    details: dict[str, Any] | None
+    links: RunLinks
+
+
+def _optional(tp: Any) -> Any:
+    return tp | None if tp is float else tp
+
+
+MethodStatsOut = create_model(  # worker.stats.MethodStats; NaN (undefined) -> null
+    "MethodStatsOut",
+    **{f.name: (_optional(f.type), ...) for f in dataclasses.fields(MethodStats)},  # type: ignore[call-overload]
+)
+
+
+class StatsOut(BaseModel):
+    methods: list[MethodStatsOut]  # type: ignore[valid-type]
+    thesis: dict[str, str] = Field(description="the thesis' chapter 5 figures per method")
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+    database: Literal["ok"]
+
+
+class ErrorOut(BaseModel):
+    detail: str

@@ -1,0 +1,40 @@
+"""A campaign's progress: runs per method and status, and the ETA at the rate so far.
+
+Shared by `ascent campaign run` (progress lines on stderr) and the API (`GET
+/api/v1/campaigns/{id}`): one count query, one ETA rule.
+"""
+
+import sqlalchemy as sa
+from sqlalchemy.engine import Engine
+
+from worker.db import TERMINAL_RUN_STATUSES, Run
+
+FINISHED_STATUSES = frozenset(s.value for s in TERMINAL_RUN_STATUSES)
+
+
+def method_counts(engine: Engine, campaign_id: int) -> dict[str, dict[str, int]]:
+    """{method: {status: number of runs}} of one campaign (statuses with no run left out)."""
+    out: dict[str, dict[str, int]] = {}
+    with engine.begin() as conn:
+        rows = conn.execute(
+            sa.select(Run.method, Run.status, sa.func.count())
+            .where(Run.campaign_id == campaign_id).group_by(Run.method, Run.status)
+        ).all()  # fmt: skip
+    for method, status, n in rows:
+        out.setdefault(method, {})[status] = int(n)
+    return out
+
+
+def finished(counts: dict[str, int]) -> int:
+    """Runs of one method's `counts` in a final status (done, failed, timeout, cancelled)."""
+    return sum(n for s, n in counts.items() if s in FINISHED_STATUSES)
+
+
+def eta_s(remaining: int, finished_in_window: int, window_s: float) -> float | None:
+    """Time to finish `remaining` runs [s] at the rate of the `finished_in_window` runs of the
+    last `window_s` seconds; 0 when nothing remains, None before the first run finished."""
+    if remaining <= 0:
+        return 0.0
+    if finished_in_window <= 0 or window_s <= 0.0:
+        return None
+    return remaining * window_s / finished_in_window
