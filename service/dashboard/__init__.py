@@ -1,5 +1,8 @@
-"""The dashboard (pages at /, plots under /api/v1/campaigns/{id}/plots/): filled in later."""
+"""The dashboard: pages at `/` and `/campaigns/{id}`, plots under `/api/v1/campaigns/{id}/plots/`.
 
-from fastapi import APIRouter
+`router` (from `service.dashboard.routes`) is included by `service.api.app.create_app`.
+"""
 
-router = APIRouter()
+from service.dashboard.routes import router
+
+__all__ = ["router"]

@@ -1,0 +1,66 @@
+"""Rendered campaign plots, cached per (campaign, plot, state of its finished runs).
+
+A dashboard polls while a campaign runs; a plot is drawn again only when the campaign's set of
+finished runs changed: the cache key carries the number of runs in a final status and the
+latest finish time (a re-run of one case changes the latter, not the former). Rendering is
+serialized by one lock (matplotlib is not thread-safe) and a request that waited for it finds
+the PNG another request just drew.
+"""
+
+import threading
+from collections import OrderedDict
+from pathlib import Path
+
+import sqlalchemy as sa
+from sqlalchemy.engine import Engine
+
+from service.campaign_plots import load_campaign_data, render
+from worker.db import TERMINAL_RUN_STATUSES, Run
+
+CACHE_ENTRIES = 64  # PNGs kept (a few hundred kB each)
+_FINISHED = [s.value for s in TERMINAL_RUN_STATUSES]
+
+
+def plot_version(engine: Engine, campaign_id: int) -> str:
+    """'<finished runs>-<latest finish time>': changes whenever a run reaches a final status."""
+    with engine.connect() as conn:
+        n, last = conn.execute(
+            sa.select(sa.func.count(), sa.func.max(Run.finished_at))
+            .where(Run.campaign_id == campaign_id, Run.status.in_(_FINISHED))
+        ).one()  # fmt: skip
+    return f"{n}-{last.isoformat() if last else 'none'}"
+
+
+class PlotCache:
+    """PNG bytes of `service.campaign_plots.render`, by (campaign id, plot name, version)."""
+
+    def __init__(self, entries: int = CACHE_ENTRIES) -> None:
+        self.entries = entries
+        self._pngs: OrderedDict[tuple[int, str, str], bytes] = OrderedDict()
+        self._lock = threading.Lock()  # guards _pngs
+        self._render_lock = threading.Lock()  # one matplotlib render at a time
+
+    def _get(self, key: tuple[int, str, str]) -> bytes | None:
+        with self._lock:
+            png = self._pngs.get(key)
+            if png is not None:
+                self._pngs.move_to_end(key)
+            return png
+
+    def png(self, engine: Engine, campaign_id: int, name: str, version: str, data_dir: Path,
+            methods: list[str]) -> bytes:  # fmt: skip
+        """The plot at `version` (from `plot_version`), drawn if not cached; NoPlotData when
+        there is nothing to draw yet."""
+        key = (campaign_id, name, version)
+        png = self._get(key)
+        if png is not None:
+            return png
+        with self._render_lock:
+            png = self._get(key)
+            if png is None:
+                png = render(name, load_campaign_data(engine, campaign_id, data_dir, methods))
+                with self._lock:
+                    self._pngs[key] = png
+                    while len(self._pngs) > self.entries:
+                        self._pngs.popitem(last=False)
+        return png

@@ -1,0 +1,97 @@
+"""The dashboard's routes: its two pages, their static files, the plot PNGs, the method list.
+
+Pages are plain HTML + vanilla JS + CSS from `static/` (no build step, nothing fetched from
+outside): `/` (campaigns list and submit form) and `/campaigns/{id}` (one campaign, polling
+the JSON API). Static files are served from a fixed list read at import, so no path from a
+request ever reaches the file system. Authentication is the app's middleware
+(`service.api.auth`), as for every other route.
+"""
+
+import inspect
+from pathlib import Path
+from typing import Annotated
+
+from fastapi import APIRouter, Header, HTTPException, Response
+from fastapi.responses import FileResponse
+
+from service.api.deps import CampaignId, EngineDep, SettingsDep, campaign_or_404
+from service.campaign_plots import PLOT_NAMES, NoPlotData
+from service.dashboard.plot_cache import PlotCache, plot_version
+from worker.methods import METHODS
+
+STATIC_DIR = Path(__file__).resolve().parent / "static"
+_MEDIA_TYPES = {".html": "text/html", ".js": "text/javascript", ".css": "text/css",
+                ".png": "image/png", ".svg": "image/svg+xml"}  # fmt: skip
+STATIC_FILES = {p.name: p for p in STATIC_DIR.iterdir() if p.suffix in _MEDIA_TYPES}
+_PAGE_HEADERS = {"Cache-Control": "no-cache"}  # revalidated: a new release shows at once
+
+router = APIRouter()
+plot_cache = PlotCache()
+
+
+def _page(name: str, status_code: int = 200) -> FileResponse:
+    return FileResponse(STATIC_FILES[name], status_code=status_code, media_type="text/html",
+                        headers=_PAGE_HEADERS)  # fmt: skip
+
+
+@router.get("/", include_in_schema=False)
+def campaigns_page() -> FileResponse:
+    return _page("index.html")
+
+
+@router.get("/campaigns/{campaign_id}", include_in_schema=False)
+def campaign_page(campaign_id: CampaignId, eng: EngineDep) -> FileResponse:
+    try:
+        campaign_or_404(eng, campaign_id)
+    except HTTPException:
+        return _page("campaign.html", 404)  # the page itself shows the API's message
+    return _page("campaign.html")
+
+
+@router.get("/static/{name}", include_in_schema=False)
+def static_file(name: str) -> FileResponse:
+    path = STATIC_FILES.get(name)
+    if path is None:
+        raise HTTPException(404, f"no static file {name[:100]!r}")
+    return FileResponse(path, media_type=_MEDIA_TYPES[path.suffix], headers=_PAGE_HEADERS)
+
+
+@router.get("/api/v1/methods", tags=["campaigns"])
+def list_methods() -> dict[str, list[dict[str, str]]]:
+    """The methods a campaign can fly, with the first line of each one's description."""
+    return {"methods": [
+        {"name": name, "description": (inspect.getdoc(fn) or "").splitlines()[0]}
+        for name, fn in sorted(METHODS.items())
+    ]}  # fmt: skip
+
+
+@router.get(
+    "/api/v1/campaigns/{campaign_id}/plots/{name}.png",
+    tags=["campaigns"],
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}}, "description": "the plot as PNG"},
+               404: {"description": "unknown campaign or plot name, or nothing to plot yet"}},
+)  # fmt: skip
+def campaign_plot(
+    campaign_id: CampaignId,
+    name: str,
+    eng: EngineDep,
+    cfg: SettingsDep,
+    if_none_match: Annotated[str | None, Header()] = None,
+) -> Response:
+    """One of the thesis' plots of a campaign (`profiles`, `weights`, `apsides`,
+    `dispersions`), drawn again only when a run finished since the last drawing (ETag)."""
+    if name not in PLOT_NAMES:
+        raise HTTPException(404, f"no plot {name[:64]!r}; known: {', '.join(PLOT_NAMES)}")
+    camp = campaign_or_404(eng, campaign_id)
+    version = plot_version(eng, campaign_id)
+    etag = f'"{campaign_id}-{name}-{version}"'
+    headers = {"ETag": etag, "Cache-Control": "no-cache"}
+    if if_none_match == etag:
+        return Response(status_code=304, headers=headers)
+    methods = list((camp.definition or {}).get("methods") or [])
+    try:
+        png = plot_cache.png(eng, campaign_id, name, version, Path(cfg.data_dir), methods)
+    except NoPlotData as exc:
+        raise HTTPException(404, f"campaign {campaign_id}: {exc}") from None
+    return Response(png, media_type="image/png", headers=headers)

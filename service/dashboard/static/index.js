@@ -1,0 +1,178 @@
+// The campaigns list and the submit form (prefilled from the thesis preset).
+"use strict";
+
+const PAGE_SIZE = 25;
+const LIST_POLL_MS = 4000;
+const FORM_FIELDS = ["name", "cases", "seed", "methods"];
+let listOffset = 0;
+let listTimer = null;
+let preset = null; // the thesis preset's definition (GET /presets)
+let idempotencyKey = null; // kept while the form's content is unchanged
+
+function progressCell(c) {
+  const p = c.progress || {};
+  const counts = {};
+  for (const per of Object.values(c.counts || {})) {
+    for (const [k, n] of Object.entries(per)) counts[k] = (counts[k] || 0) + n;
+  }
+  return el("td", {}, stateBar(counts), el("div", { class: "small muted" },
+    isNum(p.fraction) ? `${fmt(100 * p.fraction, 1)} %` : ""));
+}
+
+async function loadList() {
+  clearTimeout(listTimer);
+  const body = document.querySelector("#campaigns tbody");
+  let page;
+  try {
+    page = await api(`campaigns?limit=${PAGE_SIZE}&offset=${listOffset}`);
+  } catch (err) {
+    replace(document.getElementById("notice"), `cannot list campaigns: ${errorText(err)}`);
+    listTimer = setTimeout(loadList, LIST_POLL_MS * 2);
+    return;
+  }
+  replace(document.getElementById("notice"));
+  const rows = page.items.map((c) => {
+    const p = c.progress || {};
+    return el("tr", {},
+      el("td", { class: "num" }, el("a", { href: `/campaigns/${c.id}` }, c.id)),
+      el("td", {}, el("a", { href: `/campaigns/${c.id}` }, c.name || "(unnamed)"),
+        c.kind && c.kind !== "dispersion" ? el("span", { class: "muted small" }, ` ${c.kind}`) : null),
+      el("td", {}, badge(c.status)),
+      el("td", { class: "num" }, fmtInt(c.n_cases)),
+      el("td", {}, (c.methods || []).join(", ")),
+      progressCell(c),
+      el("td", { class: "num" }, `${fmtInt(p.runs_finished)} / ${fmtInt(p.runs_total)}`),
+      el("td", { class: "small" }, fmtTime(c.created_at)));
+  });
+  replace(body, rows.length ? rows : el("tr", {}, el("td", { colspan: 8, class: "muted" },
+    "no campaign yet: submit one with the form")));
+  replace(document.getElementById("total"), `(${fmtInt(page.total)})`);
+  renderPager(page.total);
+  if (page.items.some((c) => ACTIVE_CAMPAIGN(c.status))) {
+    listTimer = setTimeout(loadList, LIST_POLL_MS);
+  }
+}
+
+function renderPager(total) {
+  const pager = document.getElementById("pager");
+  if (total <= PAGE_SIZE) return replace(pager);
+  const last = Math.floor((total - 1) / PAGE_SIZE) * PAGE_SIZE;
+  replace(pager,
+    el("button", { type: "button", disabled: listOffset === 0,
+      onclick: () => { listOffset = Math.max(0, listOffset - PAGE_SIZE); loadList(); } }, "‹ newer"),
+    el("span", { class: "muted" }, `${listOffset + 1}–${Math.min(total, listOffset + PAGE_SIZE)} of ${total}`),
+    el("button", { type: "button", disabled: listOffset >= last,
+      onclick: () => { listOffset = Math.min(last, listOffset + PAGE_SIZE); loadList(); } }, "older ›"));
+}
+
+// -- the form --------------------------------------------------------------------------------
+
+function methodBoxes(known, checked) {
+  const box = document.getElementById("f-methods");
+  replace(box, known.map((m) => el("label", { title: m.description || "" },
+    el("input", { type: "checkbox", name: "method", value: m.name, checked: checked.includes(m.name) }),
+    ` ${m.name}`)));
+}
+
+function fillForm(def) {
+  document.getElementById("f-name").value = def.name || "";
+  document.getElementById("f-cases").value = def.cases;
+  document.getElementById("f-seed").value = def.seed ?? 0;
+  for (const input of document.querySelectorAll("#f-methods input")) {
+    input.checked = (def.methods || []).includes(input.value);
+  }
+  document.getElementById("f-json").value = JSON.stringify(def, null, 2);
+  clearErrors();
+  idempotencyKey = null;
+}
+
+// The definition the fields describe, over the preset (dispersions, settings... kept).
+function fieldsDefinition() {
+  const num = (id) => {
+    const raw = document.getElementById(id).value.trim();
+    return raw === "" ? null : Number(raw);
+  };
+  return {
+    ...(preset || {}),
+    name: document.getElementById("f-name").value.trim(),
+    cases: num("f-cases"),
+    seed: num("f-seed"),
+    methods: Array.from(document.querySelectorAll("#f-methods input:checked"), (i) => i.value),
+  };
+}
+
+function clearErrors() {
+  for (const node of document.querySelectorAll("form .error")) replace(node);
+}
+
+// Each message next to the field it names; the rest under the form (or under the JSON).
+function showErrors(err) {
+  clearErrors();
+  const advanced = document.getElementById("advanced").open;
+  const items = Array.isArray(err.detail) ? err.detail : [err.detail];
+  for (const d of items) {
+    const field = err instanceof ApiError ? fieldOf(d) : "";
+    const top = field.split(".")[0];
+    const msg = typeof d === "string" ? d : `${field || "body"}: ${d.msg}`;
+    const target = !advanced && FORM_FIELDS.includes(top) ? `err-${top}` : advanced ? "err-json" : "err-form";
+    const node = document.getElementById(target);
+    node.textContent = node.textContent ? `${node.textContent}\n${msg}` : msg;
+  }
+  if (!(err instanceof ApiError)) document.getElementById("err-form").textContent = errorText(err);
+}
+
+async function submitForm(event) {
+  event.preventDefault();
+  const button = document.getElementById("f-submit");
+  const status = document.getElementById("f-status");
+  let body;
+  if (document.getElementById("advanced").open) {
+    try {
+      body = JSON.parse(document.getElementById("f-json").value);
+    } catch (exc) {
+      clearErrors();
+      document.getElementById("err-json").textContent = `not valid JSON: ${exc.message}`;
+      return;
+    }
+  } else {
+    body = fieldsDefinition();
+  }
+  if (!idempotencyKey) idempotencyKey = newIdempotencyKey();
+  button.disabled = true;
+  status.textContent = "submitting…";
+  try {
+    const created = await api("campaigns", {
+      method: "POST", body, headers: { "Idempotency-Key": idempotencyKey },
+    });
+    status.textContent = `campaign ${created.id} ${created.status}`;
+    window.location.assign((created.links && created.links.dashboard) || `/campaigns/${created.id}`);
+  } catch (err) {
+    status.textContent = err instanceof ApiError ? `refused (HTTP ${err.status})` : "failed";
+    showErrors(err);
+    button.disabled = false;
+  }
+}
+
+async function initForm() {
+  let presets;
+  let methods;
+  try {
+    [presets, methods] = await Promise.all([api("presets"), api("methods")]);
+  } catch (err) {
+    document.getElementById("err-form").textContent = `cannot load the presets: ${errorText(err)}`;
+    return;
+  }
+  preset = presets.thesis;
+  methodBoxes(methods.methods, preset.methods || []);
+  fillForm(preset);
+  const form = document.getElementById("submit-form");
+  form.addEventListener("submit", submitForm);
+  form.addEventListener("input", () => { idempotencyKey = null; });
+  document.getElementById("f-reset").addEventListener("click", () => fillForm(preset));
+  document.getElementById("advanced").addEventListener("toggle", (e) => {
+    if (e.target.open) document.getElementById("f-json").value = JSON.stringify(fieldsDefinition(), null, 2);
+  });
+}
+
+loadList();
+initForm();
