@@ -1,0 +1,83 @@
+"""The browser machinery of the dashboard test and screenshot: Debian's Chromium via Playwright.
+
+Playwright drives the system `chromium` (`CHROMIUM`; `.ci/run` installs the Debian package),
+never a browser it downloads. `campaign_from_form` submits a campaign from the dashboard's own
+form, as a user does, and `wait_finished` waits on the campaign page until the page itself
+shows a final status.
+"""
+
+import json
+import shutil
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from playwright.sync_api import Browser, Page, sync_playwright
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                 "--no-first-run", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync"]  # fmt: skip
+FINAL = ("done", "failed", "cancelled")
+
+
+@contextmanager
+def chromium() -> Iterator[Browser]:
+    """A headless Chromium, closed on exit."""
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+        try:
+            yield browser
+        finally:
+            browser.close()
+
+
+def campaign_from_form(
+    page: Page,
+    base_url: str,
+    definition: dict[str, Any] | None = None,
+    cases: int | None = None,
+    methods: list[str] | None = None,
+) -> int:
+    """Submit a campaign from the form of `/`: the fields (`cases`, `methods`), or the whole
+    `definition` in the advanced JSON box; returns the id of the campaign page it lands on."""
+    page.goto(f"{base_url}/")
+    page.wait_for_selector("#f-methods input")  # the preset has been loaded
+    if cases is not None:
+        page.fill("#f-cases", str(cases))
+    if methods is not None:
+        for box in page.query_selector_all("#f-methods input"):
+            box.set_checked(box.get_attribute("value") in methods)
+    if definition is not None:
+        page.click("#advanced summary")
+        page.fill("#f-json", json.dumps(definition))
+    page.click("#f-submit")
+    page.wait_for_url(f"{base_url}/campaigns/*")
+    return int(page.url.rstrip("/").split("/")[-1])
+
+
+def wait_finished(page: Page, timeout_s: float) -> str:
+    """Wait until the campaign page shows a final status (polling by itself); returns it."""
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        status = page.evaluate("document.body.dataset.status || ''")
+        if status in FINAL:
+            return str(status)
+        page.wait_for_timeout(500)
+    raise AssertionError(f"campaign page still not finished after {timeout_s} s")
+
+
+def wait_plots_loaded(page: Page, timeout_s: float = 60.0) -> list[dict[str, Any]]:
+    """Wait until every plot <img> of the campaign page has loaded; returns their sizes."""
+    page.wait_for_function(
+        """() => [...document.querySelectorAll('#plots img')].every(
+             (i) => !i.hidden && i.complete && i.naturalWidth > 0)""",
+        timeout=timeout_s * 1000,
+    )
+    return list(page.evaluate(
+        """() => [...document.querySelectorAll('#plots figure')].map((f) => ({
+             name: f.dataset.plot, src: f.querySelector('img').src,
+             width: f.querySelector('img').naturalWidth,
+             height: f.querySelector('img').naturalHeight}))"""
+    ))  # fmt: skip

@@ -1,0 +1,127 @@
+"""The dashboard in headless Chromium against a real `ascent serve --with-worker`.
+
+A campaign is submitted from the dashboard's own form (the advanced JSON box: 6 cases, open
+loop on the explicit nominal alpha table, seconds to fly), the campaign page is watched until
+it shows "done", and then its stats table, its four plots, an MCAP download and the CSV export
+are checked; the page's screenshot is left in the test's tmp_path. The server runs with a
+token: the browser gets in through `/?token=` once and its cookie.
+"""
+
+import csv
+import json
+from pathlib import Path
+
+import httpx
+import pytest
+from browserlib import campaign_from_form, chromium, wait_finished, wait_plots_loaded
+from campaign_testlib import FAST_SETTINGS
+from servers import AscentServer
+
+from worker.trajectory_log import read_mcap_summary
+
+TOKEN = "browser-test-token"
+CASES = 6
+PLOTS = {"profiles", "weights", "apsides", "dispersions"}
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    with AscentServer(tmp_path_factory.mktemp("dash"), with_worker=True, workers=2,
+                      token=TOKEN) as srv:  # fmt: skip
+        yield srv
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with chromium() as b:
+        yield b
+
+
+@pytest.fixture
+def page(browser, server):
+    context = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+    p = context.new_page()
+    p.errors = []
+    p.on("pageerror", lambda e: p.errors.append(str(e)))
+    p.goto(f"{server.url}/?token={TOKEN}")  # sets the ascent_token cookie
+    yield p
+    context.close()
+
+
+def test_campaign_from_form_runs_to_done_with_table_plots_and_mcap(page, server, tmp_path):
+    definition = {"name": "browser", "cases": CASES, "seed": 5, "methods": ["openloop"],
+                  "settings": FAST_SETTINGS}  # fmt: skip
+    cid = campaign_from_form(page, server.url, definition=definition)
+    assert wait_finished(page, timeout_s=300) == "done"
+
+    rows = page.eval_on_selector_all(
+        "#s-table tbody tr[data-method]",
+        "rows => rows.map(r => [...r.cells].map(c => c.textContent.trim()))",
+    )
+    assert [r[0] for r in rows] == ["openloop"]
+    assert rows[0][1] == str(CASES)  # runs
+    assert rows[0][2] == "100.0"  # success [%]
+    stats = httpx.get(f"{server.url}/api/v1/campaigns/{cid}/stats", headers=server.headers)
+    mean_lb = stats.json()["methods"][0]["injected_weight_mean_lb"]
+    assert rows[0][4] == f"{mean_lb:,.0f}"  # W mean [lb], as the API has it
+    progress = page.eval_on_selector(
+        "#p-table tbody tr[data-method=openloop]", "r => [...r.cells].map(c => c.textContent)"
+    )
+    assert progress[2] == str(CASES)  # method, bar, done, failed, ...
+
+    plots = wait_plots_loaded(page)
+    assert {p["name"] for p in plots} == PLOTS
+    assert all(p["width"] > 0 and p["height"] > 0 for p in plots)
+    assert all(f"/api/v1/campaigns/{cid}/plots/" in p["src"] for p in plots)
+
+    links = page.query_selector_all("#k-table a.mcap")
+    assert len(links) == CASES
+    with page.expect_download() as dl:
+        links[0].click()
+    mcap = tmp_path / "run.mcap"
+    dl.value.save_as(mcap)
+    summary = read_mcap_summary(mcap)
+    assert {"/state", "/aero", "/events"} <= set(summary["channels"])
+
+    with page.expect_download() as dl:
+        page.click("#x-csv")
+    exported = list(csv.DictReader(Path(dl.value.path()).read_text().splitlines()))
+    assert len(exported) == CASES
+    assert {r["method"] for r in exported} == {"openloop"}
+
+    page.screenshot(path=str(tmp_path / "dashboard.png"), full_page=True)
+    assert page.errors == []
+
+
+def test_form_shows_the_field_error_next_to_the_field(page, server):
+    page.goto(f"{server.url}/")
+    page.wait_for_selector("#f-methods input")
+    before = httpx.get(f"{server.url}/api/v1/campaigns", headers=server.headers).json()["total"]
+    page.fill("#f-cases", "0")
+    page.click("#f-submit")
+    page.wait_for_function("document.getElementById('err-cases').textContent.length > 0")
+    assert "cases" in page.inner_text("#err-cases")
+    assert "greater than or equal to 1" in page.inner_text("#err-cases")
+    assert page.url.rstrip("/") == server.url  # no redirect: nothing was created
+    after = httpx.get(f"{server.url}/api/v1/campaigns", headers=server.headers).json()["total"]
+    assert after == before
+    assert page.errors == []
+
+
+def test_plot_routes(server):
+    with server.client() as c:
+        body = {"cases": 2, "methods": ["openloop"], "settings": FAST_SETTINGS}
+        cid = c.post("/api/v1/campaigns", json=body).json()["id"]
+        r = c.get(f"/api/v1/campaigns/{cid}/plots/nope.png")
+        assert r.status_code == 404 and "no plot 'nope'" in r.json()["detail"]
+        assert c.get("/api/v1/campaigns/999999/plots/weights.png").status_code == 404
+        r = c.get(f"/api/v1/campaigns/{cid}/plots/dispersions.png")  # draws exist at once
+        assert r.status_code == 200 and r.content[:8] == b"\x89PNG\r\n\x1a\n"
+        again = c.get(f"/api/v1/campaigns/{cid}/plots/dispersions.png",
+                      headers={"If-None-Match": r.headers["etag"]})  # fmt: skip
+        assert again.status_code in (200, 304)  # 200 only if a run finished in between
+        noauth = httpx.get(f"{server.url}/api/v1/campaigns/{cid}/plots/dispersions.png")
+        assert noauth.status_code == 401
+        page = httpx.get(f"{server.url}/api/v1/methods", headers=server.headers).json()
+        assert {"openloop", "optimize", "pc"} <= {m["name"] for m in page["methods"]}
+        assert json.loads(c.get("/static/nope.js").text)["detail"].startswith("no static file")
