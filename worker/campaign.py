@@ -25,7 +25,7 @@ class CampaignDefinition(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    name: str = Field("", max_length=200)
+    name: str = Field("", max_length=200, pattern=r"^[^\x00-\x1f\x7f]*$")  # no control chars
     kind: Literal["dispersion", "survey"] = "dispersion"
     cases: int = Field(THESIS_CASES, ge=1, description="number of cases (<= ASCENT_MAX_CASES)")
     seed: int = Field(0, ge=0, lt=2**63)

@@ -7,9 +7,11 @@ here (`METHODS`) and nowhere else.
 
 import time
 from collections.abc import Callable
+from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from sim_core import constants as C
 from sim_core.case import Case
 from sim_core.openloop import fly_openloop
 from sim_core.results import FlightResult
@@ -22,8 +24,11 @@ class MethodSettings(BaseModel):
 
     step_s: float = Field(1.0, ge=0.05, le=10.0, description="RK4 step of flown trajectories")
     optimize_step_s: float = Field(10.0, ge=1.0, le=20.0, description="RK4 step in the NLP")
-    alpha_table_deg: tuple[float, ...] | None = Field(
-        None, description="open-loop alpha table; default: the nominal optimum's"
+    alpha_table_deg: tuple[Annotated[float, Field(ge=-90.0, le=90.0)], ...] | None = Field(
+        None,
+        min_length=len(C.ALPHA_NODES_VR_FPS),
+        max_length=len(C.ALPHA_NODES_VR_FPS),
+        description="open-loop alpha table; default: the nominal optimum's",
     )
     meco_velocity_fps: float | None = Field(None, ge=20000.0, le=30000.0)
 

@@ -96,6 +96,13 @@ def _case_limit_error(d: CampaignDefinition, st: Settings) -> None:
         }])  # fmt: skip
 
 
+def _body_error(exc: ValidationError, prefix: tuple[str, ...], note: str) -> Exception:
+    return RequestValidationError([
+        {"loc": (*prefix, *e["loc"]), "msg": note + e["msg"], "type": e["type"]}
+        for e in exc.errors()
+    ])  # fmt: skip
+
+
 @router.get("/presets", response_model=dict[str, dict[str, Any]])
 def presets() -> dict[str, dict[str, Any]]:
     """The preset definitions a submit starts from (the dashboard's form prefills from them)."""
@@ -131,15 +138,15 @@ def submit_campaign(
     given = {k: getattr(body, k) for k in body.model_fields_set if k != "preset"}
     try:
         d = make_definition(body.preset, **given)
-        _case_limit_error(d, st)
+    except ValidationError as exc:
+        raise _body_error(exc, ("body",), "") from None
+    _case_limit_error(d, st)
+    try:
         cid = create_campaign(eng, d, idempotency_key)
-    except ValidationError as exc:  # e.g. a dispersion whose draws are not finite
-        raise RequestValidationError(
-            [{"loc": ("body", *e["loc"]), "msg": e["msg"], "type": e["type"]}
-             for e in exc.errors()]
-        ) from None  # fmt: skip
-    except ValueError as exc:
-        raise HTTPException(422, f"campaign definition: {exc}") from None
+    except ValidationError as exc:  # a draw outside its Case field's range
+        raise _body_error(exc, ("body", "dispersions"), "a draw is out of range: ") from None
+    except ValueError as exc:  # e.g. an atmosphere dispersion whose tables are not finite
+        raise HTTPException(422, f"field dispersions: draws give an invalid case: {exc}") from None
     return CampaignCreated(id=cid, status="queued", links=links(cid))
 
 
