@@ -59,8 +59,10 @@ class AscentServer:
     def headers(self) -> dict[str, str]:
         return {"Authorization": f"Bearer {self.token}"} if self.token else {}
 
-    def client(self, **kw: Any) -> httpx.Client:
-        return httpx.Client(base_url=self.url, headers=self.headers, timeout=60.0, **kw)
+    def client(self, headers: dict[str, str] | None = None, **kw: Any) -> httpx.Client:
+        """An httpx client of this server (with its token, unless `headers` replace it)."""
+        h = self.headers | (headers or {})
+        return httpx.Client(base_url=self.url, headers=h, timeout=60.0, **kw)
 
     def start(self) -> "AscentServer":
         self.starts += 1
@@ -100,18 +102,32 @@ class AscentServer:
             os.killpg(self.proc.pid, signal.SIGKILL)
         self.proc.wait(timeout=30)
 
-    def stop(self, timeout_s: float = 60.0) -> int | None:
-        """Ctrl-C (SIGINT to the session), then SIGKILL whatever is left; the exit code."""
+    def stop(self, timeout_s: float = 60.0) -> tuple[int | None, bool]:
+        """Ctrl-C (SIGINT to the session), then SIGKILL whatever is left. Returns the server's
+        exit code (None: it did not exit) and whether every process of the session had
+        exited by itself (server, worker child, pool) within `timeout_s`."""
         if self.proc is None:
-            return None
+            return None, True
         with contextlib.suppress(ProcessLookupError):
             os.killpg(self.proc.pid, signal.SIGINT)
+        t_end = time.monotonic() + timeout_s
         try:
-            code = self.proc.wait(timeout=timeout_s)
+            code: int | None = self.proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             code = None
+        while self._group_alive() and time.monotonic() < t_end:
+            time.sleep(0.1)
+        clean = not self._group_alive()
         self.kill()
-        return code
+        return code, clean
+
+    def _group_alive(self) -> bool:
+        assert self.proc is not None
+        try:
+            os.killpg(self.proc.pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
 
     def log(self) -> str:
         parts = sorted(self.root.glob(f"server-{self.port}-*.*"))

@@ -80,7 +80,7 @@ def campaign_out(eng: Engine, row: Any) -> CampaignOut:
         counts={m: counts.get(m, {}) for m in methods},
         progress={"runs_total": total, "runs_finished": fin,
                   "fraction": fin / total if total else 0.0,
-                  "eta_s": eta_s(remaining, fin, elapsed) if active else None,
+                  "eta_s": eta_s(remaining, fin, elapsed) if active or not remaining else None,
                   "elapsed_s": elapsed},
         timings={m: timings.get(m, {"mean_wall_time_s": None, "total_wall_time_s": None})
                  for m in methods},

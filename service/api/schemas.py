@@ -54,7 +54,10 @@ class CampaignProgress(BaseModel):
     runs_total: int
     runs_finished: int
     fraction: float = Field(ge=0.0, le=1.0, description="runs_finished / runs_total")
-    eta_s: float | None = Field(description="time to finish at the rate so far; null: unknown")
+    eta_s: float | None = Field(
+        description="time to finish at the rate so far (0: finished); null: not known yet, or "
+        "runs left in a campaign that is no longer active"
+    )
     elapsed_s: float = Field(description="from the first claim to now (or to the last finish)")
 
 
