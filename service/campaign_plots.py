@@ -212,7 +212,7 @@ def _apsides(data: CampaignData) -> Figure:
     if not any(data.done(m) for m in data.methods):
         raise NoPlotData("no finished run yet")
     n = len(data.methods)
-    ncols = min(n, 3)
+    ncols = 2 if n == 4 else min(n, 3)
     nrows = math.ceil(n / ncols)
     fig = Figure(figsize=(2.9 * ncols, 3.1 * nrows), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
@@ -263,6 +263,7 @@ def _dispersions(data: CampaignData) -> Figure:
             ax.hist(vals, bins=min(25, max(5, len(vals) // 2)), color="0.45",
                     edgecolor="white", linewidth=0.5)  # fmt: skip
         ax.set_xlabel(name)
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("cases")

@@ -37,15 +37,16 @@ def campaign_from_form(
     page: Page,
     base_url: str,
     definition: dict[str, Any] | None = None,
-    cases: int | None = None,
+    fields: dict[str, object] | None = None,
     methods: list[str] | None = None,
 ) -> int:
-    """Submit a campaign from the form of `/`: the fields (`cases`, `methods`), or the whole
-    `definition` in the advanced JSON box; returns the id of the campaign page it lands on."""
+    """Submit a campaign from the form of `/`: `fields` (name, cases, seed) and the `methods`
+    boxes over the thesis preset, or the whole `definition` in the advanced JSON box; returns
+    the id of the campaign page it lands on."""
     page.goto(f"{base_url}/")
     page.wait_for_selector("#f-methods input")  # the preset has been loaded
-    if cases is not None:
-        page.fill("#f-cases", str(cases))
+    for name, value in (fields or {}).items():
+        page.fill(f"#f-{name}", str(value))
     if methods is not None:
         for box in page.query_selector_all("#f-methods input"):
             box.set_checked(box.get_attribute("value") in methods)
@@ -69,10 +70,13 @@ def wait_finished(page: Page, timeout_s: float) -> str:
 
 
 def wait_plots_loaded(page: Page, timeout_s: float = 60.0) -> list[dict[str, Any]]:
-    """Wait until every plot <img> of the campaign page has loaded; returns their sizes."""
-    page.wait_for_function(
-        """() => [...document.querySelectorAll('#plots img')].every(
-             (i) => !i.hidden && i.complete && i.naturalWidth > 0)""",
+    """Wait until every plot of the campaign page shows its image for the latest number of
+    finished runs; returns their sizes."""
+    page.wait_for_function(  # each figure shows the image drawn for the last finished count
+        """() => [...document.querySelectorAll('#plots figure')].every((f) => {
+             const i = f.querySelector('img');
+             return f.dataset.finished === document.body.dataset.finished
+               && !i.hidden && i.complete && i.naturalWidth > 0; })""",
         timeout=timeout_s * 1000,
     )
     return list(page.evaluate(

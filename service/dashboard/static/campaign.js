@@ -145,6 +145,7 @@ function refreshPlots(finished) {
       img.parentElement.href = next.src;
       img.hidden = false;
       holder.textContent = "";
+      fig.dataset.finished = finished; // the finished runs the shown image was drawn for
     };
     next.onerror = async () => {
       let why = "not available";
@@ -288,6 +289,7 @@ async function refresh() {
     showError(err);
   }
   document.body.dataset.status = c.status; // for scripts and tests: the last status seen
+  document.body.dataset.finished = finished;
   if (active) state.timer = setTimeout(refresh, POLL_MS);
 }
 

@@ -8,6 +8,7 @@ let listOffset = 0;
 let listTimer = null;
 let preset = null; // the thesis preset's definition (GET /presets)
 let idempotencyKey = null; // kept while the form's content is unchanged
+let methodOrder = []; // the preset's methods first, in its order, then the others
 
 function progressCell(c) {
   const p = c.progress || {};
@@ -163,7 +164,10 @@ async function initForm() {
     return;
   }
   preset = presets.thesis;
-  methodBoxes(methods.methods, preset.methods || []);
+  methodOrder = [...(preset.methods || [])];
+  for (const m of methods.methods) if (!methodOrder.includes(m.name)) methodOrder.push(m.name);
+  const byName = Object.fromEntries(methods.methods.map((m) => [m.name, m]));
+  methodBoxes(methodOrder.map((name) => byName[name] || { name }), preset.methods || []);
   fillForm(preset);
   const form = document.getElementById("submit-form");
   form.addEventListener("submit", submitForm);
