@@ -60,8 +60,17 @@ def _typed_csv(text: str) -> list[dict]:
 
 
 def test_submit_poll_export_download_cancel(db_url, tmp_path):
-    srv = AscentServer(tmp_path, db_url=db_url, with_worker=True, workers=1)
-    with srv, srv.client() as c:
+    srv = AscentServer(tmp_path, db_url=db_url, with_worker=True, workers=1).start()
+    try:
+        _exercise(srv, tmp_path)
+        code, clean = srv.stop()
+        assert code == 0 and clean, srv.log()  # Ctrl-C stopped the server and its worker
+    finally:
+        srv.kill()
+
+
+def _exercise(srv: AscentServer, tmp_path) -> None:
+    with srv.client() as c:
         key = {"Idempotency-Key": "e2e-1"}
         r = c.post("/api/v1/campaigns", json=fast_body(cases=CASES), headers=key)
         assert r.status_code == 201, r.text
@@ -141,8 +150,6 @@ def test_submit_poll_export_download_cancel(db_url, tmp_path):
         assert c.post(f"/api/v1/campaigns/{big}/cancel").status_code == 200  # idempotent
         listed = c.get("/api/v1/campaigns", params={"status": "cancelled"}).json()
         assert [x["id"] for x in listed["items"]] == [big]
-    code, clean = srv.stop()
-    assert code == 0 and clean, srv.log()  # Ctrl-C stopped the server and its worker
 
 
 def test_real_server_with_and_without_a_token(tmp_path):
