@@ -15,8 +15,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 run: $(STAMP)
-	mkdir -p out
-	$(BIN)/ascent fly --method openloop --mcap out/nominal.mcap --plot out/nominal.png
+	$(BIN)/ascent serve --with-worker --host 127.0.0.1 --port 8000 --data-dir data
 
 test: $(STAMP)
 	$(BIN)/pytest -q
