@@ -43,6 +43,7 @@ def page(browser, server):
     p = context.new_page()
     p.errors = []
     p.on("pageerror", lambda e: p.errors.append(str(e)))
+    p.on("console", lambda m: print(f"browser console {m.type}: {m.text}"))  # shown on failure
     p.goto(f"{server.url}/?token={TOKEN}")  # sets the ascent_token cookie
     yield p
     context.close()
@@ -122,6 +123,7 @@ def test_plot_routes(server):
         assert again.status_code in (200, 304)  # 200 only if a run finished in between
         noauth = httpx.get(f"{server.url}/api/v1/campaigns/{cid}/plots/dispersions.png")
         assert noauth.status_code == 401
-        page = httpx.get(f"{server.url}/api/v1/methods", headers=server.headers).json()
-        assert {"openloop", "optimize", "pc"} <= {m["name"] for m in page["methods"]}
+        r = c.get("/api/v1/methods")
+        assert r.status_code == 200, r.text
+        assert {"openloop", "optimize", "pc"} <= {m["name"] for m in r.json()["methods"]}
         assert json.loads(c.get("/static/nope.js").text)["detail"].startswith("no static file")
