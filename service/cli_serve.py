@@ -13,6 +13,10 @@ import subprocess
 import sys
 from typing import Any
 
+import sqlalchemy as sa
+
+from service.errors import UserError
+
 WORKER_STOP_S = 30.0
 
 
@@ -44,7 +48,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from service.cli_campaign import _settings
 
     settings = _settings(args)
-    app = create_app(settings)  # schema upgraded here, before the worker opens the database
+    try:
+        app = create_app(settings)  # schema upgraded here, before the worker opens the database
+    except sa.exc.SQLAlchemyError as exc:
+        raise UserError(f"database {settings.url}: {type(exc).__name__}: "
+                        f"{str(exc).splitlines()[0]}") from None  # fmt: skip
     child = _worker_child(settings, args.workers) if args.with_worker else None
     auth = "token required" if settings.api_token else "no token (ASCENT_API_TOKEN unset)"
     print(f"ascent: serving http://{args.host}:{args.port}/ ({auth}); database {settings.url}"

@@ -1,0 +1,55 @@
+"""The campaign routes in-process (no worker: runs stay queued): the submitted definition over
+the thesis preset, paging and filters, cancel of a queued campaign, presets."""
+
+from apilib import fast_body
+
+from worker.campaign import PRESETS
+from worker.db import DRAW_COLUMNS
+
+
+def test_submit_overrides_the_thesis_preset(client):
+    r = client.post("/api/v1/campaigns", json=fast_body(cases=4, seed=5))
+    assert r.status_code == 201
+    camp = client.get(r.json()["links"]["self"]).json()
+    d = camp["definition"]
+    assert (d["cases"], d["seed"], d["methods"]) == (4, 5, ["openloop"])
+    assert d["name"] == PRESETS["thesis"]["name"] and d["kind"] == "dispersion"
+    assert camp["status"] == "queued" and camp["n_cases"] == 4
+    assert camp["counts"] == {"openloop": {"queued": 4, "running": 0, "done": 0, "failed": 0,
+                                           "timeout": 0, "cancelled": 0}}  # fmt: skip
+    assert camp["progress"]["eta_s"] is None and camp["progress"]["fraction"] == 0.0
+    presets = client.get("/api/v1/presets").json()
+    assert presets["thesis"]["cases"] == 500
+    assert presets["thesis"]["methods"] == PRESETS["thesis"]["methods"]
+
+
+def test_cases_paging_and_filters(client):
+    cid = client.post("/api/v1/campaigns", json=fast_body(cases=7)).json()["id"]
+    page = client.get(f"/api/v1/campaigns/{cid}/cases", params={"limit": 3, "offset": 3}).json()
+    assert page["total"] == 7 and [x["case_index"] for x in page["items"]] == [3, 4, 5]
+    item = page["items"][0]
+    assert set(item["draws"]) == set(DRAW_COLUMNS) and item["draws"]["altitude_gd_ft"] > 0
+    assert item["runs"]["openloop"]["status"] == "queued"
+    assert client.get(f"/api/v1/campaigns/{cid}/cases", params={"status": "done"}).json() == {
+        "items": [], "total": 0, "limit": 50, "offset": 0}  # fmt: skip
+    by_method = client.get(f"/api/v1/campaigns/{cid}/cases", params={"method": "pc"}).json()
+    assert by_method["total"] == 0  # a known method this campaign does not fly
+    run = client.get(f"/api/v1/campaigns/{cid}/cases/2/runs/openloop").json()
+    assert run["status"] == "queued" and run["summary"] is None
+    assert run["links"]["trajectory"] is None
+
+
+def test_cancel_a_queued_campaign(client):
+    keep = client.post("/api/v1/campaigns", json=fast_body(cases=2)).json()["id"]
+    cid = client.post("/api/v1/campaigns", json=fast_body(cases=5)).json()["id"]
+    r = client.post(f"/api/v1/campaigns/{cid}/cancel")
+    assert r.status_code == 200 and r.json()["status"] == "cancelled"
+    assert r.json()["counts"]["openloop"]["cancelled"] == 5
+    assert r.json()["progress"]["eta_s"] == 0.0
+    assert client.post(f"/api/v1/campaigns/{cid}/cancel").status_code == 200
+    other = client.get(f"/api/v1/campaigns/{keep}").json()
+    assert other["status"] == "queued" and other["counts"]["openloop"]["queued"] == 2
+    listed = client.get("/api/v1/campaigns", params={"status": "queued"}).json()
+    assert [x["id"] for x in listed["items"]] == [keep]
+    everything = client.get("/api/v1/campaigns", params={"limit": 1}).json()
+    assert everything["total"] == 2 and [x["id"] for x in everything["items"]] == [cid]
