@@ -8,6 +8,7 @@ import io
 import json
 import math
 import time
+from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
@@ -169,3 +170,37 @@ def test_real_server_with_and_without_a_token(tmp_path):
 @pytest.fixture(autouse=True)
 def _no_token_in_env(monkeypatch):
     monkeypatch.delenv("ASCENT_API_TOKEN", raising=False)
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        return [int(x) for x in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def test_worker_child_dies_with_a_killed_server(tmp_path):
+    srv = AscentServer(tmp_path, with_worker=True, workers=1).start()
+    try:
+        assert srv.proc is not None
+        (worker,) = _children(srv.proc.pid)
+        t_end = time.monotonic() + 60
+        while not [g for c in _children(worker) for g in _children(c)]:  # pool up
+            assert time.monotonic() < t_end, srv.log()
+            time.sleep(0.1)
+        family = [worker, *_children(worker), *(g for c in _children(worker) for g in _children(c))]
+        srv.proc.kill()  # SIGKILL the server alone, not its session
+        srv.proc.wait(timeout=10)
+        while any(_alive(p) for p in family):
+            assert time.monotonic() < t_end, [p for p in family if _alive(p)]
+            time.sleep(0.1)
+    finally:
+        srv.kill()
