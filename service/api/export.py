@@ -135,7 +135,10 @@ def export_campaign(
     """Every run of the campaign with its case's draws and MECO summary (units in names)."""
     row = deps.campaign_or_404(eng, campaign_id)
     batches = rows(eng, campaign_id, row.n_cases)
-    body = {"csv": _csv, "json": _json, "parquet": _parquet}[format](batches)
+    body: Iterator[str] | Iterator[bytes] = (
+        _parquet(batches) if format == "parquet" else _csv(batches) if format == "csv"
+        else _json(batches)
+    )  # fmt: skip
     name = f"campaign{campaign_id}.{format}"
     disposition = {"Content-Disposition": f'attachment; filename="{name}"'}
     return StreamingResponse(body, media_type=MEDIA[format], headers=disposition)

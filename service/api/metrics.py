@@ -79,7 +79,8 @@ def registry(engine: Engine) -> CollectorRegistry:
 
 
 def _registry(request: Request) -> CollectorRegistry:
-    return request.app.state.metrics  # type: ignore[no-any-return]
+    reg: CollectorRegistry = request.app.state.metrics
+    return reg
 
 
 @router.get("/metrics", response_class=Response,

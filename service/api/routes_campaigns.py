@@ -2,7 +2,7 @@
 statistics, presets."""
 
 from datetime import datetime
-from typing import Annotated, Any
+from typing import Annotated, Any, cast
 
 import sqlalchemy as sa
 from fastapi import APIRouter, Header, HTTPException, Query, Response
@@ -30,7 +30,9 @@ from worker.progress import eta_s, finished, method_counts
 from worker.stats import THESIS_FIGURES, method_stats
 
 router = APIRouter(tags=["campaigns"])
-NOT_FOUND = {404: {"model": ErrorOut, "description": "no such campaign"}}
+NOT_FOUND: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorOut, "description": "no such campaign"}
+}
 IdempotencyKey = Annotated[
     str | None,
     Header(max_length=200, pattern=r"^[\x21-\x7e]+$",
@@ -107,7 +109,9 @@ def _body_error(exc: ValidationError, prefix: tuple[str, ...], note: str) -> Exc
 def presets() -> dict[str, dict[str, Any]]:
     """The preset definitions a submit starts from (the dashboard's form prefills from them)."""
     return {
-        name: CampaignDefinition.model_construct(**fields).model_dump(mode="json")
+        name: CampaignDefinition.model_construct(**cast(dict[str, Any], fields)).model_dump(
+            mode="json"
+        )
         for name, fields in PRESETS.items()
     }
 

@@ -17,7 +17,9 @@ from worker.engine import mcap_relpath
 from worker.methods import METHODS
 
 router = APIRouter(tags=["runs"])
-NOT_FOUND = {404: {"model": ErrorOut, "description": "no such campaign, case or run"}}
+NOT_FOUND: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorOut, "description": "no such campaign, case or run"}
+}
 BRIEF = ("status", "end_reason", "injected_weight_lb", "in_target_box", "wall_time_s")
 
 

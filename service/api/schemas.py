@@ -159,7 +159,7 @@ MethodStatsOut = create_model(  # worker.stats.MethodStats; NaN (undefined) -> n
 
 
 class StatsOut(BaseModel):
-    methods: list[MethodStatsOut]  # type: ignore[valid-type]
+    methods: list[MethodStatsOut]
     thesis: dict[str, str] = Field(description="the thesis' chapter 5 figures per method")
 
 
