@@ -60,7 +60,7 @@ def static_file(name: str) -> FileResponse:
 def list_methods() -> dict[str, list[dict[str, str]]]:
     """The methods a campaign can fly, with the first line of each one's description."""
     return {"methods": [
-        {"name": name, "description": (inspect.getdoc(fn) or "").splitlines()[0]}
+        {"name": name, "description": next(iter((inspect.getdoc(fn) or "").splitlines()), "")}
         for name, fn in sorted(METHODS.items())
     ]}  # fmt: skip
 

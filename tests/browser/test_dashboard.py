@@ -4,7 +4,8 @@ A campaign is submitted from the dashboard's own form (the advanced JSON box: 6 
 loop on the explicit nominal alpha table, seconds to fly), the campaign page is watched until
 it shows "done", and then its stats table, its four plots, an MCAP download and the CSV export
 are checked; the page's screenshot is left in the test's tmp_path. The server runs with a
-token: the browser gets in through `/?token=` once and its cookie.
+token: the browser gets in through `/?token=` once and its cookie. The worker knows the
+poison methods of `worker.faults`, for failed runs and for a campaign slow enough to cancel.
 """
 
 import csv
@@ -26,8 +27,8 @@ PLOTS = {"profiles", "weights", "apsides", "dispersions"}
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    with AscentServer(tmp_path_factory.mktemp("dash"), with_worker=True, workers=2,
-                      token=TOKEN) as srv:  # fmt: skip
+    with AscentServer(tmp_path_factory.mktemp("dash"), with_worker=True, workers=2, token=TOKEN,
+                      ASCENT_ENABLE_FAULT_METHODS="1") as srv:  # fmt: skip
         yield srv
 
 
@@ -91,6 +92,42 @@ def test_campaign_from_form_runs_to_done_with_table_plots_and_mcap(page, server,
     assert {r["method"] for r in exported} == {"openloop"}
 
     page.screenshot(path=str(tmp_path / "dashboard.png"), full_page=True)
+    assert page.errors == []
+
+
+def test_failed_runs_show_their_reason(page, server):
+    definition = {"name": "failing", "cases": 3, "methods": ["openloop", "fault_raise"],
+                  "settings": FAST_SETTINGS, "max_attempts": 1}  # fmt: skip
+    campaign_from_form(page, server.url, definition=definition)
+    assert wait_finished(page, timeout_s=300) in ("done", "failed")
+    page.wait_for_selector("#failures-card:not([hidden])")
+    reasons = page.eval_on_selector_all(
+        "#f-table tbody tr", "rows => rows.map(r => [...r.cells].map(c => c.textContent))"
+    )
+    assert len(reasons) == 3
+    assert all(r[1] == "fault_raise" and r[2] == "failed" for r in reasons)
+    assert all("injected fault: fault_raise" in r[3] for r in reasons), reasons
+    assert page.locator("#k-table .badge.failed").count() == 3  # in the cases table too
+    rows = page.eval_on_selector_all(
+        "#s-table tbody tr[data-method]",
+        "rows => rows.map(r => [...r.cells].map(c => c.textContent.trim()))",
+    )
+    assert [(r[0], r[2]) for r in rows] == [("openloop", "100.0"), ("fault_raise", "0.0")]
+    assert {p["name"] for p in wait_plots_loaded(page)} == PLOTS  # openloop's runs plotted
+    assert page.errors == []
+
+
+def test_cancel_from_the_campaign_page(page, server):
+    definition = {"name": "slow", "cases": 8, "methods": ["fault_slow"],
+                  "settings": FAST_SETTINGS}  # fmt: skip
+    cid = campaign_from_form(page, server.url, definition=definition)
+    page.on("dialog", lambda d: d.accept())  # the "Cancel campaign N?" confirmation
+    page.click("#c-cancel")
+    assert wait_finished(page, timeout_s=60) == "cancelled"
+    assert page.is_hidden("#c-cancel")
+    c = httpx.get(f"{server.url}/api/v1/campaigns/{cid}", headers=server.headers).json()
+    assert c["status"] == "cancelled"
+    assert sum(m.get("cancelled", 0) for m in c["counts"].values()) > 0
     assert page.errors == []
 
 

@@ -4,7 +4,9 @@
 "use strict";
 
 const POLL_MS = 2000;
-const PLOT_MIN_INTERVAL_MS = 6000; // while running, plots are re-rendered at most this often
+const PLOT_MIN_INTERVAL_MS = 6000; // while running, plots are re-rendered at most this often,
+const PLOT_COST_FACTOR = 10; // and at most once per 10 times their last drawing time
+const FAILURE_DETAILS = 50; // failed runs whose reason is read from their own record
 const CASES_PAGE = 20;
 const PLOTS = ["profiles", "weights", "apsides", "dispersions"];
 const DRAW_SHOWN = [ // [draws key, header, unit, digits]; all draws in the case cell's tooltip
@@ -22,6 +24,8 @@ const state = {
   finished: -1, // runs finished at the last refresh of stats, plots and cases
   plotsAt: 0, // time of the last plot refresh [ms]
   plotsFinished: -1,
+  plotCostMs: 0, // the time the last plot took to arrive (drawing on the server)
+  failuresSeen: -1, // failed + timed-out runs at the last refresh of the failures table
   casesOffset: 0,
   timer: null,
 };
@@ -129,6 +133,7 @@ async function refreshStats() {
 function refreshPlots(finished) {
   state.plotsAt = Date.now();
   state.plotsFinished = finished;
+  state.plotCostMs = 0;
   replace(document.getElementById("plots-note"), `(as of ${fmtInt(finished)} finished runs)`);
   for (const name of PLOTS) {
     const fig = document.querySelector(`figure[data-plot="${name}"]`);
@@ -140,7 +145,9 @@ function refreshPlots(finished) {
     }
     const url = `${base}/plots/${name}.png?finished=${finished}`;
     const next = new Image();
+    const t0 = Date.now();
     next.onload = () => {
+      state.plotCostMs = Math.max(state.plotCostMs, Date.now() - t0);
       img.src = next.src; // swapped in when loaded: no flicker while polling
       img.parentElement.href = next.src;
       img.hidden = false;
@@ -177,10 +184,12 @@ async function refreshFailures() {
     }
   }
   // the reason and attempts from each run's own record when the listing does not carry them
-  const runs = await Promise.all(failed.map(([k, m, r]) => (r.failure_reason !== undefined ? r
+  const runs = await Promise.all(failed.map(([k, m, r], i) => (r.failure_reason !== undefined || i >= FAILURE_DETAILS ? r
     : api(`${base}/cases/${k}/runs/${encodeURIComponent(m)}`).catch(() => r))));
   const rows = failed.map(([k, m], i) => el("tr", {}, el("td", { class: "num" }, k), el("td", {}, m),
-    el("td", {}, badge(runs[i].status)), el("td", { class: "reason" }, runs[i].failure_reason || "(no reason stored)"),
+    el("td", {}, badge(runs[i].status)), el("td", { class: "reason" }, runs[i].failure_reason
+      || (i >= FAILURE_DETAILS ? el("a", { href: `${base}/cases/${k}/runs/${encodeURIComponent(m)}` }, "the run's record")
+        : "(no reason stored)")),
     el("td", { class: "num" }, fmtInt(runs[i].attempt))));
   document.getElementById("failures-card").hidden = rows.length === 0;
   const more = pages.some((pg) => pg.total > pg.items.length) ? "+, the first 100 cases of each status" : "";
@@ -281,9 +290,13 @@ async function refresh() {
   try {
     if (finished !== state.finished) {
       state.finished = finished;
-      await Promise.all([refreshStats(), refreshCases(), refreshFailures()]);
+      const failures = Object.values(c.counts || {}).reduce((a, per) => a + (per.failed || 0) + (per.timeout || 0), 0);
+      const jobs = [refreshStats(), refreshCases()];
+      if (failures !== state.failuresSeen) jobs.push(refreshFailures().then(() => { state.failuresSeen = failures; }));
+      await Promise.all(jobs);
     }
-    const due = Date.now() - state.plotsAt >= PLOT_MIN_INTERVAL_MS;
+    const wait = Math.max(PLOT_MIN_INTERVAL_MS, PLOT_COST_FACTOR * state.plotCostMs);
+    const due = Date.now() - state.plotsAt >= wait;
     if (finished !== state.plotsFinished && (due || !active)) refreshPlots(finished);
   } catch (err) {
     showError(err);

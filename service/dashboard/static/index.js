@@ -158,7 +158,10 @@ async function initForm() {
   let presets;
   let methods;
   try {
-    [presets, methods] = await Promise.all([api("presets"), api("methods")]);
+    [presets, methods] = await Promise.all([
+      api("presets"),
+      api("methods").catch(() => ({ methods: [] })), // then the preset's methods only
+    ]);
   } catch (err) {
     document.getElementById("err-form").textContent = `cannot load the presets: ${errorText(err)}`;
     return;
