@@ -164,3 +164,27 @@ def test_plot_routes(server):
         assert r.status_code == 200, r.text
         assert {"openloop", "optimize", "pc"} <= {m["name"] for m in r.json()["methods"]}
         assert json.loads(c.get("/static/nope.js").text)["detail"].startswith("no static file")
+
+
+def test_double_submit_makes_one_campaign(page, server):
+    """Two submit events of the same form content carry one Idempotency-Key."""
+    before = httpx.get(f"{server.url}/api/v1/campaigns", headers=server.headers).json()["total"]
+    page.goto(f"{server.url}/")
+    page.wait_for_selector("#f-methods input")
+    page.click("#advanced summary")
+    page.fill("#f-json", json.dumps({"name": "twice", "cases": 1, "methods": ["openloop"],
+                                     "settings": FAST_SETTINGS}))  # fmt: skip
+    page.evaluate("() => { const f = document.getElementById('submit-form');"
+                  " f.requestSubmit(); f.requestSubmit(); }")  # fmt: skip
+    page.wait_for_url(f"{server.url}/campaigns/*")
+    page.wait_for_timeout(1000)  # the second answer too
+    after = httpx.get(f"{server.url}/api/v1/campaigns", headers=server.headers).json()
+    assert after["total"] == before + 1
+    assert page.errors == []
+
+
+def test_unknown_campaign_page(page, server):
+    response = page.goto(f"{server.url}/campaigns/999999")
+    assert response is not None and response.status == 404
+    page.wait_for_selector("#notice:not(:empty)")
+    assert "no campaign 999999" in page.inner_text("#notice")
