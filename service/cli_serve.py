@@ -1,14 +1,15 @@
 """`ascent serve`: the API and dashboard (uvicorn), optionally with a worker beside it.
 
 `--with-worker` starts `ascent worker` as a child process on the same database and data
-directory, so the worker's pool runs in that process's main thread (worker.engine: the pool's
-fork server dies with the thread that started it). The child dies with the server
-(PR_SET_PDEATHSIG, even on SIGKILL), and Ctrl-C stops both: the terminal's SIGINT reaches
-both, and the server sends SIGTERM to the worker when it stops and waits for it to hand its
-runs in flight back to the queue.
+directory (given in its environment, so no password shows in `ps`), so that the worker's pool
+runs in that process's main thread (worker.engine: the pool's fork server dies with the thread
+that started it). The child dies with the server (PR_SET_PDEATHSIG, even on SIGKILL), and
+Ctrl-C stops both: the terminal's SIGINT reaches both, and the server sends SIGTERM to the
+worker when it stops and waits for it to hand its runs in flight back to the queue.
 """
 
 import argparse
+import os
 import subprocess
 import sys
 from typing import Any
@@ -23,11 +24,17 @@ WORKER_STOP_S = 30.0
 def _worker_child(settings: Any, workers: int | None) -> subprocess.Popen[bytes]:
     from worker.engine import die_with_parent
 
-    cmd = [sys.executable, "-m", "service.cli", "worker", "--db", settings.url,
-           "--data-dir", str(settings.data_dir)]  # fmt: skip
+    cmd = [sys.executable, "-m", "service.cli", "worker"]
     if workers:
         cmd += ["--workers", str(workers)]
-    return subprocess.Popen(cmd, preexec_fn=die_with_parent)  # noqa: PLW1509 - before threads
+    env = {k: v for k, v in os.environ.items() if k != "ASCENT_API_TOKEN"}  # not the worker's
+    env |= {"ASCENT_DATABASE_URL": settings.url, "ASCENT_DATA_DIR": str(settings.data_dir)}
+    return subprocess.Popen(cmd, env=env, preexec_fn=die_with_parent)  # noqa: PLW1509 - before threads
+
+
+def _shown(url: str) -> str:
+    """A database URL fit for a log line (no password)."""
+    return sa.make_url(url).render_as_string(hide_password=True)
 
 
 def _stop(child: subprocess.Popen[bytes]) -> None:
@@ -51,12 +58,13 @@ def cmd_serve(args: argparse.Namespace) -> int:
     try:
         app = create_app(settings)  # schema upgraded here, before the worker opens the database
     except sa.exc.SQLAlchemyError as exc:
-        raise UserError(f"database {settings.url}: {type(exc).__name__}: "
+        raise UserError(f"database {_shown(settings.url)}: {type(exc).__name__}: "
                         f"{str(exc).splitlines()[0]}") from None  # fmt: skip
     child = _worker_child(settings, args.workers) if args.with_worker else None
     auth = "token required" if settings.api_token else "no token (ASCENT_API_TOKEN unset)"
-    print(f"ascent: serving http://{args.host}:{args.port}/ ({auth}); database {settings.url}"
-          + ("; worker pid " + str(child.pid) if child else ""), file=sys.stderr)  # fmt: skip
+    worker = f"; worker pid {child.pid}" if child else ""
+    print(f"ascent: serving http://{args.host}:{args.port}/ ({auth}); database "
+          f"{_shown(settings.url)}{worker}", file=sys.stderr)  # fmt: skip
     try:
         uvicorn.run(app, host=args.host, port=args.port, log_level=args.log_level)
     finally:

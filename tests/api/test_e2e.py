@@ -192,13 +192,14 @@ def test_worker_child_dies_with_a_killed_server(tmp_path):
     try:
         assert srv.proc is not None
         (worker,) = _children(srv.proc.pid)
-        t_end = time.monotonic() + 60
-        while not [g for c in _children(worker) for g in _children(c)]:  # pool up
+        t_end = time.monotonic() + 120  # a loaded machine: the pool may take long to come up
+        while not [g for c in _children(worker) for g in _children(c)]:
             assert time.monotonic() < t_end, srv.log()
             time.sleep(0.1)
         family = [worker, *_children(worker), *(g for c in _children(worker) for g in _children(c))]
         srv.proc.kill()  # SIGKILL the server alone, not its session
         srv.proc.wait(timeout=10)
+        t_end = time.monotonic() + 60
         while any(_alive(p) for p in family):
             assert time.monotonic() < t_end, [p for p in family if _alive(p)]
             time.sleep(0.1)
