@@ -25,6 +25,7 @@ from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 import sqlalchemy as sa
@@ -46,8 +47,15 @@ MAX_PROFILES_PER_METHOD = 200
 PROFILE_SAMPLES = 400  # points kept per profile (thinned evenly; MECO always kept)
 PROFILE_CACHE_RUNS = 5000
 DPI = 110
-STYLE = {"font.size": 8.0, "axes.titlesize": 8.5, "axes.labelsize": 8.0, "legend.fontsize": 7.0,
-         "xtick.labelsize": 7.5, "ytick.labelsize": 7.5, "figure.titlesize": 9.0}  # fmt: skip
+STYLE: dict[str, Any] = {  # small type: the dashboard shows two plots side by side
+    "font.size": 8.0,
+    "axes.titlesize": 8.5,
+    "axes.labelsize": 8.0,
+    "legend.fontsize": 7.0,
+    "xtick.labelsize": 7.5,
+    "ytick.labelsize": 7.5,
+    "figure.titlesize": 9.0,
+}
 BAD_COLOR = "tab:red"
 METHOD_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:cyan",
                  "tab:olive", "tab:pink")  # fmt: skip
@@ -285,7 +293,7 @@ def render(name: str, data: CampaignData) -> bytes:
     there is nothing to draw yet."""
     if not data.methods and name != "dispersions":
         raise NoPlotData("no run yet")
-    with rc_context(STYLE):
+    with rc_context(cast(Any, STYLE)):  # matplotlib types the keys as a Literal
         fig = _DRAW[name](data)
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=DPI)
