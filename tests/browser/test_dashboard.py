@@ -92,6 +92,13 @@ def test_campaign_from_form_runs_to_done_with_table_plots_and_mcap(page, server,
     assert {r["method"] for r in exported} == {"openloop"}
 
     page.screenshot(path=str(tmp_path / "dashboard.png"), full_page=True)
+
+    page.goto(f"{server.url}/")  # the campaigns list links to it, done, all runs finished
+    row = page.locator(f"#campaigns tbody tr:has(a[href='/campaigns/{cid}'])")
+    row.wait_for()
+    cells = row.locator("td").all_inner_texts()
+    assert cells[1] == "browser" and cells[2] == "done" and cells[3] == str(CASES)
+    assert cells[6] == f"{CASES} / {CASES}"
     assert page.errors == []
 
 

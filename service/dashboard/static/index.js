@@ -3,6 +3,7 @@
 
 const PAGE_SIZE = 25;
 const LIST_POLL_MS = 4000;
+const IDLE_POLL_MS = 20000;
 const FORM_FIELDS = ["name", "cases", "seed", "methods"];
 let listOffset = 0;
 let listTimer = null;
@@ -49,9 +50,9 @@ async function loadList() {
     "no campaign yet: submit one with the form")));
   replace(document.getElementById("total"), `(${fmtInt(page.total)})`);
   renderPager(page.total);
-  if (page.items.some((c) => ACTIVE_CAMPAIGN(c.status))) {
-    listTimer = setTimeout(loadList, LIST_POLL_MS);
-  }
+  // quick while a listed campaign runs; slower otherwise (campaigns submitted elsewhere)
+  const active = page.items.some((c) => ACTIVE_CAMPAIGN(c.status));
+  listTimer = setTimeout(loadList, active ? LIST_POLL_MS : IDLE_POLL_MS);
 }
 
 function renderPager(total) {
