@@ -147,6 +147,7 @@ async function submitForm(event) {
       method: "POST", body, headers: { "Idempotency-Key": idempotencyKey },
     });
     status.textContent = `campaign ${created.id} ${created.status}`;
+    idempotencyKey = null; // the next submit (e.g. after "back") is a new campaign
     window.location.assign((created.links && created.links.dashboard) || `/campaigns/${created.id}`);
   } catch (err) {
     status.textContent = err instanceof ApiError ? `refused (HTTP ${err.status})` : "failed";
