@@ -157,7 +157,10 @@ def _profiles(data: CampaignData) -> Figure:
             ax_p.plot(t_p, p, color=color, lw=lw, alpha=0.6, zorder=z)
             drawn += 1
             bad += out
-        note = f"{drawn} runs" + (f", {bad} outside the box (red)" if bad else "")
+        done = sum(r.method == m for r in finished)
+        note = (f"{drawn} runs" if drawn == done else f"the first {drawn} of {done} done runs") + (
+            f", {bad} outside the box (red)" if bad else ""
+        )
         ax_h.set_title(f"{m}: geodetic altitude ({note})", loc="left")
         ax_h.set_ylabel("altitude [kft]")
         ax_p.set_title(f"{m}: relative pitch", loc="left")
