@@ -51,6 +51,7 @@ function renderHeader(c) {
     a.href = `${base}/export?format=${f}`;
     a.setAttribute("download", `campaign${c.id}.${f}`);
   }
+  document.getElementById("x-api").href = base;
   document.getElementById("c-cancel").hidden = !ACTIVE_CAMPAIGN(c.status);
 }
 

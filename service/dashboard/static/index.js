@@ -84,6 +84,7 @@ function fillForm(def) {
     input.checked = (def.methods || []).includes(input.value);
   }
   document.getElementById("f-json").value = JSON.stringify(def, null, 2);
+  showRunCount();
   clearErrors();
   idempotencyKey = null;
 }
@@ -101,6 +102,14 @@ function fieldsDefinition() {
     seed: num("f-seed"),
     methods: Array.from(document.querySelectorAll("#f-methods input:checked"), (i) => i.value),
   };
+}
+
+// "500 cases × 4 methods = 2,000 runs" under the methods
+function showRunCount() {
+  const d = fieldsDefinition();
+  const n = isNum(d.cases) ? d.cases * d.methods.length : NaN;
+  replace(document.getElementById("f-runs"), isNum(n)
+    ? `${fmtInt(d.cases)} cases × ${d.methods.length} methods = ${fmtInt(n)} runs` : "");
 }
 
 function clearErrors() {
@@ -176,7 +185,7 @@ async function initForm() {
   fillForm(preset);
   const form = document.getElementById("submit-form");
   form.addEventListener("submit", submitForm);
-  form.addEventListener("input", () => { idempotencyKey = null; });
+  form.addEventListener("input", () => { idempotencyKey = null; showRunCount(); });
   document.getElementById("f-reset").addEventListener("click", () => fillForm(preset));
   document.getElementById("advanced").addEventListener("toggle", (e) => {
     if (e.target.open) document.getElementById("f-json").value = JSON.stringify(fieldsDefinition(), null, 2);
