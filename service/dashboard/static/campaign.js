@@ -144,6 +144,7 @@ function refreshPlots(finished) {
       holder.textContent = "no finished run yet";
       continue;
     }
+    if (img.hidden) holder.textContent = "drawing…";
     const url = `${base}/plots/${name}.png?finished=${finished}`;
     const next = new Image();
     const t0 = Date.now();
