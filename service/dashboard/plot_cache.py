@@ -1,4 +1,4 @@
-"""Rendered campaign plots, cached per (campaign, plot, state of its finished runs).
+"""Rendered campaign plots, cached per (database, campaign, plot, state of its finished runs).
 
 A dashboard polls while a campaign runs; a plot is drawn again only when the campaign's set of
 finished runs changed: the cache key carries the number of runs in a final status and the
@@ -32,15 +32,16 @@ def plot_version(engine: Engine, campaign_id: int) -> str:
 
 
 class PlotCache:
-    """PNG bytes of `service.campaign_plots.render`, by (campaign id, plot name, version)."""
+    """PNG bytes of `service.campaign_plots.render`, by (database, campaign id, plot name,
+    version): one cache serves every app of a process, whatever its database."""
 
     def __init__(self, entries: int = CACHE_ENTRIES) -> None:
         self.entries = entries
-        self._pngs: OrderedDict[tuple[int, str, str], bytes] = OrderedDict()
+        self._pngs: OrderedDict[tuple[str, int, str, str], bytes] = OrderedDict()
         self._lock = threading.Lock()  # guards _pngs
         self._render_lock = threading.Lock()  # one matplotlib render at a time
 
-    def _get(self, key: tuple[int, str, str]) -> bytes | None:
+    def _get(self, key: tuple[str, int, str, str]) -> bytes | None:
         with self._lock:
             png = self._pngs.get(key)
             if png is not None:
@@ -51,7 +52,7 @@ class PlotCache:
             methods: list[str]) -> bytes:  # fmt: skip
         """The plot at `version` (from `plot_version`), drawn if not cached; NoPlotData when
         there is nothing to draw yet."""
-        key = (campaign_id, name, version)
+        key = (str(engine.url), campaign_id, name, version)
         png = self._get(key)
         if png is not None:
             return png

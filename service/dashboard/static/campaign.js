@@ -284,26 +284,31 @@ async function refresh() {
   }
   replace(document.getElementById("notice"));
   state.campaign = c;
-  const active = ACTIVE_CAMPAIGN(c.status);
+  // runs in flight when a campaign is cancelled still finish: follow them too
+  const running = Object.values(c.counts || {}).some((per) => (per.running || 0) > 0);
+  const active = ACTIVE_CAMPAIGN(c.status) || running;
   renderHeader(c);
   renderProgress(c);
   initCaseControls(c);
   const finished = (c.progress || {}).runs_finished || 0;
   try {
     if (finished !== state.finished) {
-      state.finished = finished;
       const failures = Object.values(c.counts || {}).reduce((a, per) => a + (per.failed || 0) + (per.timeout || 0), 0);
       const jobs = [refreshStats(), refreshCases()];
       if (failures !== state.failuresSeen) jobs.push(refreshFailures().then(() => { state.failuresSeen = failures; }));
       await Promise.all(jobs);
+      state.finished = finished;
     }
     const wait = Math.max(PLOT_MIN_INTERVAL_MS, PLOT_COST_FACTOR * state.plotCostMs);
     const due = Date.now() - state.plotsAt >= wait;
     if (finished !== state.plotsFinished && (due || !active)) refreshPlots(finished);
   } catch (err) {
-    showError(err);
+    showError(err); // and try again: nothing shown is left stale
+    state.timer = setTimeout(refresh, POLL_MS * 2);
+    return;
   }
-  document.body.dataset.status = c.status; // for scripts and tests: the last status seen
+  // for scripts and tests: the last status seen, once everything on the page shows it
+  document.body.dataset.status = c.status;
   document.body.dataset.finished = finished;
   if (active) state.timer = setTimeout(refresh, POLL_MS);
 }
