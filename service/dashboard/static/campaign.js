@@ -228,10 +228,14 @@ async function refreshCases() {
   if (status) q.set("status", status);
   const page = await api(`${base}/cases?${q}`);
   const methods = method ? [method] : c.methods;
+  // the listing's run briefs may carry the apsides; else the end reason stands in their column
+  const apsides = page.items.some((item) => Object.values(item.runs || {})
+    .some((r) => r.perigee_altitude_nmi !== undefined));
   const head1 = el("tr", {}, el("th", { colspan: 1 + DRAW_SHOWN.length }, "case: draws (hover the index for all)"),
     ...methods.map((m) => el("th", { colspan: 3 }, m)));
   const head2 = el("tr", {}, th("case", "", "num"), ...DRAW_SHOWN.map(([, h, u]) => th(h, u, "num")),
-    ...methods.flatMap(() => [th("W", "lb", "num"), th("Hp × Ha", "nmi", "num"), th("log")]));
+    ...methods.flatMap(() => [th("W", "lb", "num"),
+      apsides ? th("Hp × Ha", "nmi", "num") : th("end, box", "", "num"), th("log")]));
   const rows = page.items.map((item) => {
     const draws = item.draws || {};
     const all = Object.entries(draws).map(([k, v]) => `${k} = ${isNum(v) ? v.toPrecision(6) : v}`).join("\n");
