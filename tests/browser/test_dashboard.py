@@ -171,6 +171,12 @@ def test_plot_routes(server):
         assert r.status_code == 200, r.text
         assert {"openloop", "optimize", "pc"} <= {m["name"] for m in r.json()["methods"]}
         assert json.loads(c.get("/static/nope.js").text)["detail"].startswith("no static file")
+        # a campaign whose only run never ends well: nothing to plot, whenever asked
+        body = {"cases": 1, "methods": ["fault_hang"], "task_timeout_s": 1, "max_attempts": 1}
+        hung = c.post("/api/v1/campaigns", json=body).json()["id"]
+        for name in ("profiles", "weights", "apsides"):
+            r = c.get(f"/api/v1/campaigns/{hung}/plots/{name}.png")
+            assert r.status_code == 404 and r.json()["detail"].startswith(f"campaign {hung}: no")
 
 
 def test_double_submit_makes_one_campaign(page, server):
