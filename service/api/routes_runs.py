@@ -20,7 +20,8 @@ router = APIRouter(tags=["runs"])
 NOT_FOUND: dict[int | str, dict[str, Any]] = {
     404: {"model": ErrorOut, "description": "no such campaign, case or run"}
 }
-BRIEF = ("status", "end_reason", "injected_weight_lb", "in_target_box", "wall_time_s")
+BRIEF = ("status", "attempt", "failure_reason", "end_reason", "injected_weight_lb",
+         "perigee_altitude_nmi", "apogee_altitude_nmi", "in_target_box", "wall_time_s")  # fmt: skip
 
 
 def _method_filter(method: str | None) -> str | None:

@@ -92,8 +92,12 @@ class CampaignPage(BaseModel):
 
 class RunBrief(BaseModel):
     status: RunStatusName
+    attempt: int
+    failure_reason: str | None
     end_reason: str | None
     injected_weight_lb: float | None
+    perigee_altitude_nmi: float | None
+    apogee_altitude_nmi: float | None
     in_target_box: bool | None
     wall_time_s: float | None
 

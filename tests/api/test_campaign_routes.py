@@ -29,7 +29,10 @@ def test_cases_paging_and_filters(client):
     assert page["total"] == 7 and [x["case_index"] for x in page["items"]] == [3, 4, 5]
     item = page["items"][0]
     assert set(item["draws"]) == set(DRAW_COLUMNS) and item["draws"]["altitude_gd_ft"] > 0
-    assert item["runs"]["openloop"]["status"] == "queued"
+    assert item["runs"]["openloop"] == {
+        "status": "queued", "attempt": 0, "failure_reason": None, "end_reason": None,
+        "injected_weight_lb": None, "perigee_altitude_nmi": None, "apogee_altitude_nmi": None,
+        "in_target_box": None, "wall_time_s": None}  # fmt: skip
     assert client.get(f"/api/v1/campaigns/{cid}/cases", params={"status": "done"}).json() == {
         "items": [], "total": 0, "limit": 50, "offset": 0}  # fmt: skip
     by_method = client.get(f"/api/v1/campaigns/{cid}/cases", params={"method": "pc"}).json()

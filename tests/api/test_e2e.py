@@ -97,6 +97,11 @@ def _exercise(srv: AscentServer, tmp_path) -> None:
                 for k in range(CASES)}  # fmt: skip
         assert all(r["status"] == "done" and r["summary"]["injected_weight_lb"] > 40_000
                    for r in runs.values()), runs  # fmt: skip
+        for k, r in runs.items():
+            brief = cases[k]["runs"]["openloop"]
+            assert (brief["status"], brief["attempt"], brief["failure_reason"]) == ("done", 1, None)
+            for c_ in ("injected_weight_lb", "perigee_altitude_nmi", "apogee_altitude_nmi"):
+                assert brief[c_] == r["summary"][c_]
 
         base = f"/api/v1/campaigns/{cid}/export"
         as_json = c.get(base, params={"format": "json"})
