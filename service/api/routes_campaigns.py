@@ -140,6 +140,8 @@ def submit_campaign(
             response.status_code = 200
             return CampaignCreated(id=found.id, status=found.status, links=links(found.id))
     given = {k: getattr(body, k) for k in body.model_fields_set if k != "preset"}
+    if given and "name" not in given:
+        given["name"] = ""  # another campaign than the preset's: not named after it
     try:
         d = make_definition(body.preset, **given)
     except ValidationError as exc:

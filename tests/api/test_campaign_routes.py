@@ -13,7 +13,9 @@ def test_submit_overrides_the_thesis_preset(client):
     camp = client.get(r.json()["links"]["self"]).json()
     d = camp["definition"]
     assert (d["cases"], d["seed"], d["methods"]) == (4, 5, ["openloop"])
-    assert d["name"] == PRESETS["thesis"]["name"] and d["kind"] == "dispersion"
+    assert d["name"] == "" and d["kind"] == "dispersion"  # a modified preset is not "thesis"
+    named = client.post("/api/v1/campaigns", json=fast_body(name="mine")).json()["links"]["self"]
+    assert client.get(named).json()["name"] == "mine"
     assert camp["status"] == "queued" and camp["n_cases"] == 4
     assert camp["counts"] == {"openloop": {"queued": 4, "running": 0, "done": 0, "failed": 0,
                                            "timeout": 0, "cancelled": 0}}  # fmt: skip
