@@ -76,6 +76,11 @@ def test_campaign_from_form_runs_to_done_with_table_plots_and_mcap(page, server,
     assert all(p["width"] > 0 and p["height"] > 0 for p in plots)
     assert all(f"/api/v1/campaigns/{cid}/plots/" in p["src"] for p in plots)
 
+    assert "Hp × Ha" in page.inner_text("#k-table thead")  # apsides of each run
+    apsides = page.eval_on_selector_all(
+        "#k-table tbody tr", "rows => rows.map(r => r.cells[r.cells.length - 2].textContent)"
+    )
+    assert len(apsides) == CASES and all(" × " in a for a in apsides), apsides
     links = page.query_selector_all("#k-table a.mcap")
     assert len(links) == CASES
     with page.expect_download() as dl:
@@ -114,7 +119,8 @@ def test_failed_runs_show_their_reason(page, server):
     assert len(reasons) == 3
     assert all(r[1] == "fault_raise" and r[2] == "failed" for r in reasons)
     assert all("injected fault: fault_raise" in r[3] for r in reasons), reasons
-    assert page.locator("#k-table .badge.failed").count() == 3  # in the cases table too
+    in_cases = page.locator("#k-table .reason").all_inner_texts()  # in the cases table too
+    assert len(in_cases) == 3 and all("injected fault: fault_raise" in r for r in in_cases)
     rows = page.eval_on_selector_all(
         "#s-table tbody tr[data-method]",
         "rows => rows.map(r => [...r.cells].map(c => c.textContent.trim()))",

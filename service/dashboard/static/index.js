@@ -10,6 +10,7 @@ let listTimer = null;
 let preset = null; // the thesis preset's definition (GET /presets)
 let idempotencyKey = null; // kept while the form's content is unchanged
 let methodOrder = []; // the preset's methods first, in its order, then the others
+let leaving = false; // navigating to a submitted campaign's page
 
 function progressCell(c) {
   const p = c.progress || {};
@@ -157,7 +158,10 @@ async function submitForm(event) {
     });
     status.textContent = `campaign ${created.id} ${created.status}`;
     idempotencyKey = null; // the next submit (e.g. after "back") is a new campaign
-    window.location.assign((created.links && created.links.dashboard) || `/campaigns/${created.id}`);
+    if (!leaving) { // a second answer to the same submit must not restart the navigation
+      leaving = true;
+      window.location.assign((created.links && created.links.dashboard) || `/campaigns/${created.id}`);
+    }
   } catch (err) {
     status.textContent = err instanceof ApiError ? `refused (HTTP ${err.status})` : "failed";
     showErrors(err);
@@ -191,6 +195,15 @@ async function initForm() {
     if (e.target.open) document.getElementById("f-json").value = JSON.stringify(fieldsDefinition(), null, 2);
   });
 }
+
+// back from a campaign page (the page restored as it was left): a fresh form state
+window.addEventListener("pageshow", (event) => {
+  if (!event.persisted) return;
+  leaving = false;
+  document.getElementById("f-submit").disabled = false;
+  replace(document.getElementById("f-status"));
+  loadList();
+});
 
 loadList();
 initForm();
