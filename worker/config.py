@@ -9,6 +9,8 @@ A plain pydantic model filled from `os.environ` (no pydantic-settings dependency
 * `ASCENT_POLL_S`         idle wait of a worker between queue polls [s]    default 0.5
 * `ASCENT_EXECUTOR`       where runs execute: `local` (process pool) or `dask://HOST:PORT`
                           (a dask.distributed scheduler)                   default `local`
+* `ASCENT_API_TOKEN`      bearer token the API requires (empty: no auth)   default empty
+* `ASCENT_MAX_BODY_BYTES` the largest request body the API reads [bytes]   default 1048576
 """
 
 import os
@@ -32,6 +34,8 @@ class Settings(BaseModel):
     lease_s: float = Field(60.0, gt=0.0)
     poll_s: float = Field(0.5, gt=0.0)
     executor: str = "local"
+    api_token: str = Field("", repr=False)
+    max_body_bytes: int = Field(1_048_576, ge=1)
 
     @field_validator("executor")
     @classmethod

@@ -14,10 +14,6 @@ from worker.config import ENV_PREFIX, Settings
 REPO = Path(__file__).resolve().parents[3]
 SERVICES = {"api", "worker", "postgres", "dask-scheduler", "dask-worker"}
 HEALTHCHECKED = {"api", "postgres", "dask-scheduler", "dask-worker"}
-# LEAD: these land with branch svc (`ascent serve`, Settings.api_token); when svc is merged,
-# test_pending_svc_parts XPASSes, which fails the suite: then delete its xfail mark.
-PENDING_SVC_COMMANDS = {"api"}
-PENDING_SVC_VARIABLES = {"ASCENT_API_TOKEN"}
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +46,7 @@ def test_services_and_commands(compose):
     services = compose["services"]
     assert set(services) == SERVICES
     for name, svc in services.items():
-        if "command" in svc and name not in PENDING_SVC_COMMANDS:
+        if "command" in svc:
             _parse_command(svc["command"])
     assert services["worker"]["command"][-2:] == ["--executor", "dask://dask-scheduler:8786"]
     assert "tcp://dask-scheduler:8786" in services["dask-worker"]["command"]
@@ -63,7 +59,7 @@ def test_environment_names_are_settings_fields(compose):
     fields = {ENV_PREFIX + f.upper() for f in Settings.model_fields}
     used = set().union(*(_variables(s) for s in compose["services"].values()))
     assert {"ASCENT_DATABASE_URL", "ASCENT_DATA_DIR", "ASCENT_API_TOKEN"} <= used
-    assert used - PENDING_SVC_VARIABLES <= fields, used - fields
+    assert used <= fields, used - fields
     for name in ("api", "worker"):
         env = compose["services"][name]["environment"]
         assert env["ASCENT_DATABASE_URL"].startswith("postgresql+psycopg://")
@@ -106,15 +102,3 @@ def test_dockerfile_builds_the_package_with_a_compiler():
     assert re.search(r"pip install .*-e \.", text)
     for path in ("migrations", "sim_core", "worker", "service", "alembic.ini"):
         assert path in text, path
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="LEAD: `ascent serve` and Settings.api_token land with "
-    "branch svc; after merging it this XPASSes (a failure): delete this mark",
-)
-def test_pending_svc_parts(compose):
-    for name in PENDING_SVC_COMMANDS:
-        _parse_command(compose["services"][name]["command"])
-    fields = {ENV_PREFIX + f.upper() for f in Settings.model_fields}
-    assert fields >= PENDING_SVC_VARIABLES
