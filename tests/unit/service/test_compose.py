@@ -45,7 +45,7 @@ def _variables(service: dict) -> set[str]:
 def test_services_and_commands(compose):
     services = compose["services"]
     assert set(services) == SERVICES
-    for name, svc in services.items():
+    for svc in services.values():
         if "command" in svc:
             _parse_command(svc["command"])
     assert services["worker"]["command"][-2:] == ["--executor", "dask://dask-scheduler:8786"]
