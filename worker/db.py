@@ -141,6 +141,7 @@ class Run(Base):
     status: Mapped[str] = mapped_column(sa.String(16), default=RunStatus.QUEUED.value)
     attempt: Mapped[int] = mapped_column(sa.Integer, default=0)
     deaths: Mapped[int] = mapped_column(sa.Integer, default=0)
+    errors: Mapped[int] = mapped_column(sa.Integer, default=0, server_default="0")
     lease_owner: Mapped[str | None] = mapped_column(sa.String(200))
     lease_expires_at: Mapped[datetime | None] = mapped_column(sa.DateTime)
     started_at: Mapped[datetime | None] = mapped_column(sa.DateTime)

@@ -118,7 +118,7 @@ def _insert_campaign(engine: Engine, d: CampaignDefinition, cases: list[SampledC
         conn.execute(
             sa.insert(Run),
             [{"campaign_id": cid, "case_index": sc.index, "method": m,
-              "status": RunStatus.QUEUED.value, "attempt": 0, "deaths": 0}
+              "status": RunStatus.QUEUED.value, "attempt": 0, "deaths": 0, "errors": 0}
              for sc in cases for m in d.methods],
         )  # fmt: skip
     return int(cid)

@@ -73,6 +73,7 @@ class Claim:
     method: str
     attempt: int
     deaths: int
+    errors: int = 0
 
 
 def _lease_until(lease_s: float) -> datetime:
@@ -88,7 +89,13 @@ def claim_runs(engine: Engine, owner: str, limit: int, lease_s: float,
     with engine.begin() as conn:
         q = (
             sa.select(
-                Run.id, Run.campaign_id, Run.case_index, Run.method, Run.attempt, Run.deaths
+                Run.id,
+                Run.campaign_id,
+                Run.case_index,
+                Run.method,
+                Run.attempt,
+                Run.deaths,
+                Run.errors,
             )  # fmt: skip
             .join(Campaign, Campaign.id == Run.campaign_id)
             .where(Run.status == RunStatus.QUEUED.value, Campaign.status.in_(ACTIVE_CAMPAIGNS))
@@ -117,7 +124,7 @@ def claim_runs(engine: Engine, owner: str, limit: int, lease_s: float,
             )
             if res.rowcount == 1:
                 claims.append(Claim(r.id, r.campaign_id, r.case_index, r.method,
-                                    r.attempt + 1, r.deaths))  # fmt: skip
+                                    r.attempt + 1, r.deaths, r.errors))  # fmt: skip
         started = {c.campaign_id for c in claims}
         if started:
             conn.execute(
@@ -202,12 +209,11 @@ def retry_or_fail(engine: Engine, c: Claim, owner: str, reason: str, max_attempt
     `max_attempts` attempts). Returns the new status, None if `c` was stale.
     """
     deaths = c.deaths + 1 if died else c.deaths
+    errors = c.errors if died else c.errors + 1
     if died:
         final = deaths >= max_attempts
         reason = f"worker died {deaths} times (last: {reason})"
     else:
-        errors = c.attempt - c.deaths  # attempts not lost to a dead worker (approximately:
-        # an uncharged release also counted); the limit is on these
         final = errors >= max_attempts
         reason = f"{reason} (error on attempt {c.attempt}; {errors} of {max_attempts} allowed)"
     status = RunStatus.FAILED if final else RunStatus.QUEUED
@@ -218,6 +224,7 @@ def retry_or_fail(engine: Engine, c: Claim, owner: str, reason: str, max_attempt
             .values(
                 status=status.value,
                 deaths=deaths,
+                errors=errors,
                 lease_owner=None,
                 lease_expires_at=None,
                 failure_reason=reason[:4000],

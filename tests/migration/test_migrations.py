@@ -52,7 +52,7 @@ def test_upgrade_head_builds_the_models_schema(db_url):
 def test_upgrade_downgrade_upgrade_keeps_data(db_url):
     upgrade_schema(db_url)
     _seed_rows(db_url)
-    downgrade_schema(db_url, "-1")  # drops runs; campaigns and cases stay
+    downgrade_schema(db_url, "0001")  # drops runs; campaigns and cases stay
     assert _tables(db_url) == {"campaigns", "cases"}
     upgrade_schema(db_url)
     eng = make_engine(db_url)
@@ -64,4 +64,23 @@ def test_upgrade_downgrade_upgrade_keeps_data(db_url):
     downgrade_schema(db_url, "base")
     assert _tables(db_url) == set()
     upgrade_schema(db_url)
+    assert _diffs(db_url) == []
+
+
+def test_run_errors_column_downgrade_upgrade_keeps_runs(db_url):
+    """0003 (runs.errors) down and up again: the run rows survive, errors restart at 0."""
+    upgrade_schema(db_url)
+    _seed_rows(db_url)
+    eng = make_engine(db_url)
+    with eng.begin() as c:
+        c.execute(sa.text(
+            "INSERT INTO runs (campaign_id, case_index, method, status, attempt, deaths, errors) "
+            "VALUES (1, 0, 'pc', 'failed', 4, 1, 3)"
+        ))  # fmt: skip
+    downgrade_schema(db_url, "0002")
+    upgrade_schema(db_url)
+    with eng.begin() as c:
+        row = c.execute(sa.text("SELECT method, attempt, deaths, errors FROM runs")).one()
+    eng.dispose()
+    assert tuple(row) == ("pc", 4, 1, 0)
     assert _diffs(db_url) == []
