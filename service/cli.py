@@ -13,13 +13,14 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from service.cli_campaign import add_campaign_commands
+from service.cli_nn import add_nn_commands, load_model_or_error
 from service.errors import UserError
 from sim_core import constants as C
 from sim_core.aero import AeroTableError, AeroTables, load_tables
 from sim_core.case import Case
 from sim_core.results import FlightResult
 
-METHODS = ("openloop", "optimize", "pc", "pc-optimal")
+METHODS = ("openloop", "optimize", "pc", "pc-optimal", "nn", "nn-thesis")
 
 THESIS_NOMINAL = {  # thesis 4.1.1, the POST2/NPSOL optimum
     "injected_weight_lb": 50435.0,
@@ -73,6 +74,8 @@ def _fly(args: argparse.Namespace) -> tuple[FlightResult, dict[str, object]]:
         return _optimize(case, aero, args)
     if args.method in ("pc", "pc-optimal"):
         return _guided(case, aero, args)
+    if args.method in ("nn", "nn-thesis"):
+        return _nn(case, aero, args)
     from sim_core.openloop import fly_openloop
 
     try:
@@ -100,6 +103,26 @@ def _guided(
     n = len(g) if isinstance(g, list) else 0
     recoveries = sum(len(e.get("recoveries", [])) for e in g) if isinstance(g, list) else 0
     return r, {"guidance_intervals": n, "recoveries": recoveries}
+
+
+def _nn(
+    case: Case, aero: AeroTables | None, args: argparse.Namespace
+) -> tuple[FlightResult, dict[str, object]]:
+    from sim_core.guidance_nn import THESIS, GuidanceFailed, NNOptions, fly_nn
+
+    model = load_model_or_error(args.model)
+    options = THESIS if args.method == "nn-thesis" else NNOptions()
+    try:
+        r = fly_nn(case, model, args.step_s, aero, options, args.method)
+    except GuidanceFailed as exc:
+        raise UserError(f"guidance failed: {exc.reason}") from None
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    g = r.details.get("guidance", [])
+    phases = [e.get("phase") for e in g] if isinstance(g, list) else []
+    return r, {"guidance_intervals": len(phases),
+               "phases": {p: phases.count(p) for p in dict.fromkeys(phases)},
+               "model_sha256": model.meta["content_sha256"]}  # fmt: skip
 
 
 def _optimize(
@@ -211,10 +234,14 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--free-control", action="store_true",
                      help="with --method optimize: also solve the free-control optimum and "
                      "report the cost of the 10-node table (parameterization gap)")  # fmt: skip
+    fly.add_argument("--model", metavar="MODEL.json",
+                     help="with --method nn / nn-thesis: the model file of `ascent nn train` "
+                     "(default: the shipped model)")  # fmt: skip
     fly.add_argument("--mcap", metavar="FILE.mcap", help="write the time histories as MCAP")
     fly.add_argument("--plot", metavar="FILE.png", help="write a plot of the time histories")
     fly.set_defaults(func=cmd_fly)
     add_campaign_commands(sub)
+    add_nn_commands(sub)
     return parser
 
 

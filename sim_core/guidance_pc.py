@@ -472,7 +472,7 @@ def _outer_step(aero: AeroTables | None = None) -> tuple[ca.Function, ca.Functio
     return codegen.compiled(model.step), model.meco_c
 
 
-def _fly_for(x: np.ndarray, pitch_rad: float, duration_s: float, v_meco_fps: float,
+def fly_for(x: np.ndarray, pitch_rad: float, duration_s: float, v_meco_fps: float,
              p: tuple[ca.DM, ca.DM], step_s: float, aero: AeroTables | None
              ) -> tuple[np.ndarray, str]:  # fmt: skip
     """Outer loop: hold the pitch for duration_s (RK4 steps of at most step_s), stopping at
@@ -508,10 +508,21 @@ def fly_pc(case: Case, step_s: float = 1.0, aero: AeroTables | None = None
     nom = nominal_solution(aero)  # built once per process; not in wall_time_s
     t_start = time.perf_counter()
     p_true = flight.split_parameters(case.parameters())  # the "actual" vehicle (outer loop)
-    x = case.initial_state()
-    theta = float(nom.z[0])
     z_warm, _ = _shift(nom.z, guidance_interval(0.0))
-    c4 = nom.c4_fps
+    segments, log, end = pc_loop(case.initial_state(), float(nom.z[0]), z_warm, nom.c4_fps,
+                                 p_true, step_s, aero)  # fmt: skip
+    x = segments[-1][0][-1]
+    if end != "meco":
+        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
+    return segments_result("pc", segments, end, p_true, aero, log, step_s, t_start)
+
+
+def pc_loop(x: np.ndarray, theta: float, z_warm: np.ndarray, c4: float,
+            p_true: tuple[ca.DM, ca.DM], step_s: float, aero: AeroTables | None
+            ) -> tuple[list[tuple[np.ndarray, float]], list[dict[str, Any]], str]:  # fmt: skip
+    """The guidance loop of `fly_pc` from state x: theta [rad] is flown during the first
+    interval, z_warm warm-starts its solve, c4 [ft/s] is the MECO velocity until a solution
+    gives one. -> (outer-loop segments (states, pitch), guidance history, end reason)."""
     segments: list[tuple[np.ndarray, float]] = []
     log: list[dict[str, Any]] = []
     failed = 0
@@ -546,7 +557,7 @@ def fly_pc(case: Case, step_s: float = 1.0, aero: AeroTables | None = None
         if tgo < MIN_TIME_TO_GO_S:
             # closing: fly the remaining sequence, the last segment to MECO at c4
             for pitch, dur in ((theta, dtg), (float(z[0]), float(z[1]))):
-                states, end = _fly_for(x, pitch, dur, c4, p_true, step_s, aero)
+                states, end = fly_for(x, pitch, dur, c4, p_true, step_s, aero)
                 segments.append((states, pitch))
                 x = states[-1]
                 if end:
@@ -557,7 +568,7 @@ def fly_pc(case: Case, step_s: float = 1.0, aero: AeroTables | None = None
                 segments.append((raw.states, float(z[2])))
                 end = raw.end_reason
             break
-        states, end = _fly_for(x, theta, dtg, c4, p_true, step_s, aero)
+        states, end = fly_for(x, theta, dtg, c4, p_true, step_s, aero)
         segments.append((states, theta))
         x = states[-1]
         if end:
@@ -568,14 +579,12 @@ def fly_pc(case: Case, step_s: float = 1.0, aero: AeroTables | None = None
             entry["recoveries"].append(note)
     else:
         end = "time_limit"
-    if end != "meco":
-        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
-    return _result("pc", segments, end, p_true, aero, log, step_s, t_start)
+    return segments, log, end
 
 
-def _result(method: str, segments: list[tuple[np.ndarray, float]], end: str,
-            p: tuple[ca.DM, ca.DM], aero: AeroTables | None, log: list[dict[str, Any]],
-            step_s: float, t_start: float) -> results.FlightResult:  # fmt: skip
+def segments_result(method: str, segments: list[tuple[np.ndarray, float]], end: str,
+                    p: tuple[ca.DM, ca.DM], aero: AeroTables | None, log: list[dict[str, Any]],
+                    step_s: float, t_start: float) -> results.FlightResult:  # fmt: skip
     """Concatenate the outer-loop segments (each one's first state is the previous one's
     last) into a FlightResult; histories with the pitch held in each segment."""
     model = flight.pitch_model(aero)

@@ -26,6 +26,9 @@ class MethodSettings(BaseModel):
         None, description="open-loop alpha table; default: the nominal optimum's"
     )
     meco_velocity_fps: float | None = Field(None, ge=20000.0, le=30000.0)
+    nn_model_path: str | None = Field(
+        None, description="nn / nn-thesis model file (`ascent nn train`); default: the shipped one"
+    )
 
 
 class RunFailed(Exception):
@@ -89,11 +92,45 @@ def run_pc_optimal(case: Case, s: MethodSettings) -> FlightResult:
         raise RunFailed(f"predictor-corrector (optimal): {exc.reason}") from exc
 
 
+def _nn(case: Case, s: MethodSettings, thesis: bool) -> FlightResult:
+    from sim_core.guidance_nn import (
+        DEFAULT_MODEL_PATH,  # fmt: skip
+        THESIS,
+        GuidanceFailed,
+        NNOptions,
+        cached_model,
+        fly_nn,
+    )
+    from sim_core.nn_model import ModelError
+
+    try:
+        model = cached_model(s.nn_model_path or str(DEFAULT_MODEL_PATH))
+    except ModelError as exc:
+        raise RunFailed(f"nn model: {exc}") from exc
+    name = "nn-thesis" if thesis else "nn"
+    try:
+        return fly_nn(case, model, s.step_s, None, THESIS if thesis else NNOptions(), name)
+    except GuidanceFailed as exc:
+        raise RunFailed(f"neural network: {exc.reason}") from exc
+
+
+def run_nn(case: Case, s: MethodSettings) -> FlightResult:
+    """Neural-network guidance with our re-target and domain guard (guidance_nn)."""
+    return _nn(case, s, thesis=False)
+
+
+def run_nn_thesis(case: Case, s: MethodSettings) -> FlightResult:
+    """Neural-network guidance as in the thesis (4.3): networks and feasibility bound only."""
+    return _nn(case, s, thesis=True)
+
+
 METHODS: dict[str, Callable[[Case, MethodSettings], FlightResult]] = {
     "openloop": run_openloop,
     "optimize": run_optimize,
     "pc": run_pc,
     "pc-optimal": run_pc_optimal,
+    "nn": run_nn,
+    "nn-thesis": run_nn_thesis,
 }
 
 

@@ -395,14 +395,19 @@ def read_mcap_summary(path: str | Path) -> dict[str, dict]:
     return {"channels": channels, "metadata": metadata, "schemas": schemas}
 
 
-def read_channel(path: str | Path, topic: str, fields: Iterable[str]) -> dict[str, list[float]]:
-    """The values of `fields` over time on one channel of a log (JSON null -> NaN)."""
+def read_channel(path: str | Path, topic: str, fields: Iterable[str]) -> dict[str, list[Any]]:
+    """The values of `fields` over time on one channel of a log (JSON null -> NaN); a vector
+    field (VECTOR_FIELDS) gives one list of floats per message."""
     names = list(fields)
-    out: dict[str, list[float]] = {name: [] for name in names}
+    out: dict[str, list[Any]] = {name: [] for name in names}
+
+    def num(v: Any) -> float:
+        return math.nan if v is None else float(v)
+
     with open(path, "rb") as fh:
         for _, _, message in make_reader(fh).iter_messages(topics=[topic]):
             row = json.loads(message.data)
             for name in names:
                 v = row.get(name)
-                out[name].append(math.nan if v is None else float(v))
+                out[name].append([num(c) for c in v] if isinstance(v, list) else num(v))
     return out

@@ -1,0 +1,162 @@
+"""Neural-network guidance over dispersed cases, paired with each case's optimum (issue 5).
+
+    python -m bench.bench_nn [--model MODEL.json ...] [--train] [--cases 100] [--seed 1]
+                             [--atmosphere]
+
+Same cases as bench_optimize and bench_guidance (thesis Table 5.1 dispersions, seed 1;
+nominal US76 unless --atmosphere), each paired with its optimum (`optimize_case`). With
+--train, first runs the whole training pipeline (`ascent nn train`: 125 optimizations as
+campaign runs on 2 workers, then Levenberg-Marquardt) and times it (goal: under 5 minutes),
+once for the thesis' training set and once for a wider one (initial-state sigmas x 1.5).
+For every model, flies the variants of `sim_core.guidance_nn`:
+
+* thesis: the networks and the feasibility bound only (thesis 4.3);
+* +retarget: the closing re-target on the inner loop in the last 10 s;
+* +guard: and the training-domain guard (predictor-corrector once outside the domain);
+
+and prints per variant: share reaching an orbit (MECO, bound, perigee above 0; thesis 98.2%
+"reasonable"), share inside the eq. 4.9 box, mean and max injected weight below the paired
+optimum (thesis 30 lb), apsides errors from the middle of the ranges (thesis +-0.40 nmi
+perigee, +-0.25 nmi apogee), guard activations, and flight wall time per case (goal < 50 ms).
+"""
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sim_core.dispersions import Dispersions, sample_case
+from sim_core.guidance_nn import DEFAULT_MODEL_PATH, THESIS, NNOptions, fly_nn
+from sim_core.guidance_pc import GuidanceFailed
+from sim_core.nn_model import NNModel, load_model, save_model
+from sim_core.optimize import optimize_case
+from worker.stats import APOGEE_MID_NMI, PERIGEE_MID_NMI, THESIS_FIGURES
+
+VARIANTS = {
+    "thesis": THESIS,
+    "+retarget": NNOptions(domain_guard=False),
+    "+guard": NNOptions(),
+}
+
+
+def _train(cases: int, sigma_scale: float, out: Path) -> NNModel:
+    from worker.nn_training import train_pipeline
+
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        model = train_pipeline(Path(tmp), cases, 431, 2, sigma_scale, log=None)
+    save_model(model, out)
+    m = model.meta
+    print(
+        f"training pipeline, sigma x {sigma_scale:g}: {time.perf_counter() - t0:.1f} s on 2 "
+        f"workers (optimizations {m['optimize_wall_time_s']:.1f} s, {m['cases_converged']}/"
+        f"{m['cases_attempted']} converged; training {m['train_wall_time_s']:.1f} s) "
+        f"(goal < 300 s) -> {out}",
+        flush=True,
+    )
+    return model
+
+
+def _describe(name: str, model: NNModel) -> None:
+    print(
+        f"model {name}: seed {model.meta['seed']}, {model.meta['cases_converged']} cases, "
+        f"sigma x {model.meta['sigma_scale']:g}"
+    )
+    for k, n in model.nets.items():
+        rms = ", ".join(
+            f"{o} {a:.4g}/{b:.4g}"
+            for o, a, b in zip(n.output_names, n.train_rms, n.validation_rms, strict=True)
+        )
+        print(
+            f"  {k}: {n.info['epochs']} epochs ({n.info['stop_reason']}), RMS train/validation "
+            f"{rms}"
+        )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", action="append", help="model file(s) (default: the shipped one)")
+    ap.add_argument("--train", action="store_true", help="train (and time) two models first")
+    ap.add_argument("--train-cases", type=int, default=125)
+    ap.add_argument("--cases", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--atmosphere", action="store_true", help="dispersed atmospheres too")
+    args = ap.parse_args()
+    models: dict[str, NNModel] = {}
+    if args.train:
+        out_dir = Path(tempfile.mkdtemp(prefix="bench-nn-"))
+        for scale in (1.0, 1.5):
+            models[f"sigma x {scale:g}"] = _train(
+                args.train_cases, scale, out_dir / f"nn_sigma{scale:g}.json"
+            )
+    for path in args.model or ([] if args.train else [str(DEFAULT_MODEL_PATH)]):
+        models[Path(path).name] = load_model(path)
+    for name, m in models.items():
+        _describe(name, m)
+    d = Dispersions()
+    if not args.atmosphere:
+        d = d.model_copy(update={"atmosphere": d.atmosphere.model_copy(update={"enabled": False})})
+    cases = [sample_case(d, args.seed, k, args.cases).case for k in range(args.cases)]
+    first = next(iter(models.values()))
+    for opt in VARIANTS.values():  # one-time builds (compiled inner loop), outside the timings
+        fly_nn(cases[0], first, options=opt)
+    optimum = []
+    for case in cases:
+        o = optimize_case(case)
+        optimum.append(o.flight.summary.injected_weight_lb if o.converged and o.flight else np.nan)
+    print(f"paired optima: {np.isfinite(optimum).sum()}/{len(cases)} converged", flush=True)
+    print(
+        f"\n{args.cases} cases (seed {args.seed}, atmosphere "
+        f"{'dispersed' if args.atmosphere else 'US76'}); thesis NN: {THESIS_FIGURES['nn']}"
+    )
+    header = (
+        f"{'model':14s} {'variant':10s} {'orbit':>6s} {'in box':>7s} {'gap mean':>9s} "
+        f"{'gap max':>8s} {'perigee err':>11s} {'apogee err':>10s} {'guard':>5s} "
+        f"{'wall med':>8s} {'wall max':>8s}"
+    )
+    rows = []
+    for mname, model in models.items():
+        for vname, opt in VARIANTS.items():
+            orbit = inside = guarded = 0
+            gaps, per, apo, walls = [], [], [], []
+            for k, case in enumerate(cases):
+                t = time.perf_counter()
+                try:
+                    r = fly_nn(case, model, options=opt)
+                except GuidanceFailed as exc:
+                    print(f"  {mname} {vname} case {k}: FAILED {exc.reason}", file=sys.stderr)
+                    walls.append(time.perf_counter() - t)
+                    continue
+                walls.append(time.perf_counter() - t)
+                s = r.summary
+                if s.perigee_altitude_nmi > 0.0 and np.isfinite(s.apogee_altitude_nmi):
+                    orbit += 1
+                inside += s.in_target_box
+                guarded += any(e.get("phase") == "pc" for e in r.details["guidance"])
+                gaps.append(optimum[k] - s.injected_weight_lb)
+                per.append(s.perigee_altitude_nmi - PERIGEE_MID_NMI)
+                apo.append(s.apogee_altitude_nmi - APOGEE_MID_NMI)
+            n = len(cases)
+            g = np.array(gaps)
+            g = g[np.isfinite(g)]
+            rows.append(
+                f"{mname[:14]:14s} {vname:10s} {100 * orbit / n:5.1f}% {100 * inside / n:6.1f}% "
+                f"{np.mean(g):7.1f}lb {np.max(g):6.1f}lb {np.max(np.abs(per)):9.3f}nm "
+                f"{np.max(np.abs(apo)):8.3f}nm {guarded:5d} "
+                f"{1e3 * statistics.median(walls):6.1f}ms {1e3 * max(walls):6.1f}ms"
+            )
+            print(rows[-1], flush=True)
+    print("\n" + header)
+    print("\n".join(rows))
+    print(
+        "thesis NN: orbit 98.2%, in box -, gap 30 lb, perigee +-0.40 nmi, apogee +-0.25 nmi; "
+        "goals: 100% orbit and in box, gap < 30 lb, < 50 ms per flight"
+    )
+
+
+if __name__ == "__main__":
+    main()

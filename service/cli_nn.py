@@ -1,0 +1,174 @@
+"""`ascent nn ...`: train a neural-network guidance model, and show one.
+
+`add_nn_commands(subparsers)` adds the `nn` command to the `ascent` parser. `ascent nn train`
+runs the whole pipeline of `worker.nn_training` (optimizations as campaign runs, training
+sets, Levenberg-Marquardt) with progress on stderr and writes one model file; `ascent nn show`
+prints a model's provenance and errors. User errors end with one line on stderr, exit code 2.
+"""
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+DEFAULT_SEED = 431  # thesis 4.3.1; any seed but the campaigns' and benchmarks' (0, 1)
+
+
+def _user_error(msg: str) -> Exception:
+    from service.errors import UserError
+
+    return UserError(msg)
+
+
+def load_model_or_error(path: str | None) -> Any:
+    """The model file at `path` (default: the shipped model), or a UserError naming it."""
+    from sim_core.guidance_nn import DEFAULT_MODEL_PATH
+    from sim_core.nn_model import ModelError, load_model
+
+    try:
+        return load_model(path or DEFAULT_MODEL_PATH)
+    except ModelError as exc:
+        raise _user_error(f"--model: {exc}") from None
+
+
+def _log(msg: str) -> None:
+    print(f"ascent nn: {msg}", file=sys.stderr, flush=True)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from sim_core.nn_model import save_model
+    from worker.nn_training import train_pipeline
+
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise _user_error(f"--out {out}: directory {out.parent} does not exist")
+    if out.exists() and not args.force:
+        raise _user_error(f"--out {out}: exists (a model is never overwritten; --force to do so)")
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="ascent-nn-") as tmp:
+        work = Path(args.work_dir) if args.work_dir else Path(tmp)
+        try:
+            model = train_pipeline(
+                work, args.cases, args.seed, args.workers, args.sigma_scale, args.epochs, log=_log
+            )
+        except RuntimeError as exc:
+            raise _user_error(str(exc)) from None
+    digest = save_model(model, out)
+    _log(
+        f"model written to {out} (sha256 {digest[:16]}...), {time.perf_counter() - t0:.1f} s in all"
+    )
+    return 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    model = load_model_or_error(args.model)
+    nets = {
+        name: {
+            "train_rms": n.train_rms,
+            "validation_rms": n.validation_rms,
+            "outputs": n.output_names,
+            "epochs": n.info["epochs"],
+            "stop_reason": n.info["stop_reason"],
+            "pairs": n.info["train_pairs"],
+            "validation_pairs": n.info["validation_pairs"],
+        }
+        for name, n in model.nets.items()
+    }
+    meta = {k: v for k, v in model.meta.items() if k != "failures"}
+    print(json.dumps({"meta": meta, "nets": nets}, indent=1))
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
+    return v
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= v < 2**63:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {v}")
+    return v
+
+
+def _scale(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 < v <= 5.0:
+        raise argparse.ArgumentTypeError(f"must be in (0, 5], got {v}")
+    return v
+
+
+def add_nn_commands(sub: Any) -> None:
+    """Add `nn train` and `nn show` to the `ascent` subparsers."""
+    from worker.nn_training import THESIS_TRAINING_CASES
+
+    nn = sub.add_parser(
+        "nn",
+        help="neural-network guidance: train or show a model",
+        description="Neural-network guidance models (thesis 4.3).",
+    )
+    nsub = nn.add_subparsers(dest="nn_command", required=True, metavar="SUBCOMMAND")
+    tr = nsub.add_parser(
+        "train",
+        help="optimize training cases and train the three networks into one model file",
+        description="Optimize --cases cases with random initial states (Table 5.1 initial-state "
+        "dispersions, nominal thrust, aero and US76) as campaign runs, sample them into the "
+        "three training sets and train by Levenberg-Marquardt (thesis 4.3.1-4.3.2).",
+    )
+    tr.add_argument(
+        "--cases",
+        type=_positive_int,
+        default=THESIS_TRAINING_CASES,
+        help="optimizations to attempt (default: %(default)s, the thesis')",
+    )
+    tr.add_argument(
+        "--seed",
+        type=_seed,
+        default=DEFAULT_SEED,
+        help="seed of the training draws and weights (default: %(default)s)",
+    )
+    tr.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=2,
+        help="worker processes for the optimizations (default: %(default)s)",
+    )
+    tr.add_argument(
+        "--sigma-scale",
+        type=_scale,
+        default=1.0,
+        help="initial-state sigmas x this (default: %(default)s; the thesis retried with 1.5)",
+    )
+    tr.add_argument(
+        "--epochs",
+        type=_positive_int,
+        default=500,
+        help="Levenberg-Marquardt epoch cap (default: %(default)s, thesis)",
+    )
+    tr.add_argument(
+        "--work-dir",
+        metavar="DIR",
+        help="keep the optimization campaign store here (default: a temp dir)",
+    )
+    tr.add_argument("--out", required=True, metavar="MODEL.json", help="model file to write")
+    tr.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+    tr.set_defaults(func=cmd_train)
+    sh = nsub.add_parser("show", help="print a model's provenance and errors as JSON")
+    sh.add_argument(
+        "model", nargs="?", metavar="MODEL.json", help="model file (default: the shipped model)"
+    )
+    sh.set_defaults(func=cmd_show)

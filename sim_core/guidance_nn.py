@@ -1,0 +1,343 @@
+"""Neural-network guidance (thesis 4.3, figs. 4.10-4.11), and what we add to it.
+
+The outer loop is guidance_pc's: the case's true conditions, the pitch-steered flight model,
+one guidance interval (GUIDANCE_INTERVAL_S = 1 s, thesis 4.3.3) at a held pitch command
+(`guidance_pc.fly_for`). The networks replace the inner loop (thesis fig. 4.11); every
+interval, from the current state:
+
+1. net 1 (v_R, h_gd, gamma_R, W) -> (pitch, time-to-go); its pitch is the command while its
+   time-to-go is above SWITCH_TIME_TO_GO_S (10 s);
+2. from then on (the switch is not undone), net 2 (mean perigee, mean apogee) -> pitch is the
+   command, net 1 still estimates the time-to-go, and the closing net (inputs as net 1) ->
+   (final pitch, MECO velocity) sets the MECO velocity command;
+3. once net 1's time-to-go is below one interval, the closing net's final pitch is held until
+   the inertial velocity reaches its MECO velocity.
+
+Feasibility check (thesis 4.3.1): a command further than FEASIBILITY_BOUND_DEG from the cubic
+fit of the nominal optimum's pitch history (at the same trajectory time) is replaced by the
+fit's value. The thesis gives the bound as "+-10%" of the fit in 4.3.1 and as "the +-10 deg
+bounds" in 5.4; 10% of a pitch that crosses zero near 220 s would leave no room at all, so the
+bound is the 10 deg of 5.4.
+
+Beyond the thesis (`NNOptions`; `THESIS` switches them off):
+
+* `retarget`: at the switch, one predictor-corrector inner-loop solve (guidance_pc's
+  `solve_interval`: nominal models, damped Newton on exact Jacobians) from the current state,
+  warm-started from the networks' own answer (c1 = net 2's pitch, c3 = the closing net's
+  final pitch, the time-to-go split between them); its event sequence is then flown to MECO
+  as pc's closing does. This is what puts the orbit inside the eq. 4.9 box: the networks'
+  terminal accuracy (thesis +-0.25 / +-0.40 nmi) is far coarser than the box (0.01 nmi).
+  If the solve fails, the networks close as in the thesis.
+* `domain_guard`: the training domain is the box of each network's training inputs
+  (`TrainedNet.scaled_inputs` beyond +-(1 + DOMAIN_MARGIN)). A state outside net 1's domain
+  before the switch is flown by the predictor-corrector from there on (re-target every
+  interval, the sequence warm-started from the networks' answer, as above), instead of
+  trusting an extrapolating network (the thesis' 1.8% that diverged to the bounds).
+
+details["guidance"]: one entry per interval: time_s, phase ("net1", "net2", "closing",
+"retarget", "pc"), pitch_command_deg, predicted_time_to_go_s, meco_velocity_command_fps,
+feasibility (True if the command was replaced), domain (largest |scaled input| of the
+network in use).
+"""
+
+import math
+import time
+from dataclasses import dataclass
+from functools import cache, lru_cache
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from sim_core import constants as C
+from sim_core import flight, guidance_pc, results
+from sim_core.aero import AeroTables
+from sim_core.atmosphere import profile
+from sim_core.case import Case
+from sim_core.dynamics import N_STATE, kinematics
+from sim_core.guidance_pc import GuidanceFailed
+from sim_core.nn_model import NNModel, load_model
+from sim_core.nn_training_set import GUIDANCE_INTERVAL_S, SWITCH_TIME_TO_GO_S
+from sim_core.orbit import apsides_expr
+
+DEFAULT_MODEL_PATH = Path(__file__).parent / "data" / "nn_model_default.json"
+FEASIBILITY_BOUND_DEG = 10.0
+DOMAIN_MARGIN = 0.05  # scaled-input tolerance beyond the training box
+MAX_INTERVALS = 1000
+RETARGET_MIN_S = 0.1  # shortest burn time of a closing re-target
+
+
+@dataclass(frozen=True)
+class NNOptions:
+    """Which of our additions to the thesis' NN guidance are on (module docstring)."""
+
+    feasibility: bool = True
+    retarget: bool = True
+    domain_guard: bool = True
+
+
+THESIS = NNOptions(retarget=False, domain_guard=False)
+
+
+@lru_cache(maxsize=4)
+def _cached(path: str, mtime_ns: int, size: int) -> NNModel:
+    return load_model(path)
+
+
+def cached_model(path: str | Path) -> NNModel:
+    """The verified model of a file, loaded once per process while the file is unchanged."""
+    p = Path(path)
+    try:
+        st = p.stat()
+    except OSError:
+        return load_model(p)  # raises ModelError naming the file
+    return _cached(str(p), st.st_mtime_ns, st.st_size)
+
+
+@cache
+def _features() -> ca.Function:
+    """state -> (v_R [ft/s], h_gd [ft], gamma_R [deg], W [lb], perigee, apogee [nmi])."""
+    x = ca.SX.sym("x", N_STATE)
+    k = kinematics(x, ca.DM.zeros(profile.N_CHANNELS))  # no wind: v_R is Earth-relative
+    per, apo, _, _ = apsides_expr(x[0:3], x[3:6])
+    out = ca.vertcat(
+        k.v_r_fps,
+        k.altitude_gd_ft,
+        k.flight_path_r_rad / C.DEG,
+        x[6],
+        per / C.FT_PER_NMI,
+        apo / C.FT_PER_NMI,
+    )
+    return ca.Function("nn_features", [x], [out])
+
+
+def features(x: np.ndarray) -> np.ndarray:
+    """The networks' inputs of a state: net 1's four, then net 2's two (module docstring)."""
+    return np.asarray(_features()(x)).ravel()
+
+
+def _outside(model: NNModel, name: str, inputs: np.ndarray) -> float:
+    return float(np.max(np.abs(model.nets[name].scaled_inputs(inputs[None, :]))))
+
+
+def fly_nn(
+    case: Case,
+    model: NNModel,
+    step_s: float = 1.0,
+    aero: AeroTables | None = None,
+    options: NNOptions = NNOptions(),
+    method: str = "nn",
+) -> results.FlightResult:
+    """Fly `case` with NN guidance -> FlightResult `method` (module docstring)."""
+    if not (np.isfinite(step_s) and 0.01 <= step_s <= 10.0):
+        raise ValueError("step_s: must be within 0.01..10 s")
+    if options.retarget or options.domain_guard:
+        guidance_pc.nominal_solution(aero)  # inner loop built once per process (not timed)
+    t_start = time.perf_counter()
+    p_true = flight.split_parameters(case.parameters())
+    nets = model.nets
+    fit = tuple(float(c) for c in model.pitch_fit_deg)
+    dtg = GUIDANCE_INTERVAL_S
+    x = case.initial_state()
+    segments: list[tuple[np.ndarray, float]] = []
+    log: list[dict[str, Any]] = []
+    v_meco = math.inf
+    phase = "net1"
+    end = ""
+
+    def feasible(t: float, pitch_deg: float) -> tuple[float, bool]:
+        a, b, c, d = fit
+        ref = ((a * t + b) * t + c) * t + d
+        if options.feasibility and abs(pitch_deg - ref) > FEASIBILITY_BOUND_DEG:
+            return ref, True
+        return pitch_deg, False
+
+    def fly(pitch_deg: float, duration_s: float) -> str:
+        nonlocal x
+        states, reason = guidance_pc.fly_for(
+            x, pitch_deg * C.DEG, duration_s, v_meco, p_true, step_s, aero
+        )
+        segments.append((states, pitch_deg * C.DEG))
+        x = states[-1]
+        return reason
+
+    for _ in range(MAX_INTERVALS):
+        t = float(x[7])
+        f = features(x)
+        pitch1, tgo = (float(v) for v in nets["net1"](f[None, :4])[0])
+        entry: dict[str, Any] = {"time_s": t, "predicted_time_to_go_s": tgo}
+        if phase == "net1" and tgo <= SWITCH_TIME_TO_GO_S:
+            phase = "net2"
+        domain = _outside(model, "net1", f[:4])
+        if phase == "net1" and options.domain_guard and domain > 1.0 + DOMAIN_MARGIN:
+            entry |= {"phase": "pc", "domain": domain}
+            log.append(entry)
+            end = _pc_from_here(x, pitch1, tgo, model, f, p_true, step_s, aero, segments, log)
+            break
+        if phase == "net1":
+            pitch, cut = feasible(t, pitch1)
+            entry |= {
+                "phase": "net1",
+                "pitch_command_deg": pitch,
+                "feasibility": cut,
+                "domain": domain,
+            }
+            log.append(entry)
+            end = fly(pitch, dtg)
+            if end:
+                break
+            continue
+        pitch2 = float(nets["net2"](f[None, 4:6])[0, 0])
+        final_pitch, v_close = (float(v) for v in nets["closing"](f[None, :4])[0])
+        if options.retarget:
+            prev = log[-1]
+            warm = (
+                (prev["pitch_command_deg"] * C.DEG, prev["retarget_burn_s"] - dtg)
+                if prev["phase"] == "retarget"
+                else (pitch2 * C.DEG, tgo)
+            )
+            rt = retarget(x, warm[0], warm[1], aero)
+            if rt.ok:
+                v_meco = rt.v_meco_fps
+                entry |= {
+                    "phase": "retarget",
+                    "pitch_command_deg": rt.pitch_rad / C.DEG,
+                    "meco_velocity_command_fps": v_meco,
+                    "retarget_burn_s": rt.duration_s,
+                    "predicted_altitude_gd_ft": rt.altitude_ft,
+                    "iterations": rt.iterations,
+                }
+                log.append(entry)
+                if rt.duration_s <= dtg:
+                    raw = flight.pitch_model(aero).fly(
+                        x, np.array([rt.pitch_rad]), v_meco, p_true, step_s
+                    )
+                    segments.append((raw.states, rt.pitch_rad))
+                    end = raw.end_reason
+                    break
+                end = fly(rt.pitch_rad / C.DEG, dtg)
+                if end:
+                    break
+                continue
+            entry["retarget_failed"] = True
+        v_meco = v_close
+        if tgo <= dtg:
+            pitch, cut = feasible(t, final_pitch)
+            entry |= {
+                "phase": "closing",
+                "pitch_command_deg": pitch,
+                "feasibility": cut,
+                "meco_velocity_command_fps": v_meco,
+            }
+            log.append(entry)
+            raw = flight.pitch_model(aero).fly(x, np.array([pitch * C.DEG]), v_meco, p_true, step_s)
+            segments.append((raw.states, pitch * C.DEG))
+            end = raw.end_reason
+            break
+        pitch, cut = feasible(t, pitch2)
+        entry |= {
+            "phase": "net2",
+            "pitch_command_deg": pitch,
+            "feasibility": cut,
+            "meco_velocity_command_fps": v_meco,
+            "domain": _outside(model, "net2", f[4:6]),
+        }
+        log.append(entry)
+        end = fly(pitch, dtg)
+        if end:
+            break
+    else:
+        end = "time_limit"
+    if end != "meco":
+        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
+    return guidance_pc.segments_result(method, segments, end, p_true, aero, log, step_s, t_start)
+
+
+@dataclass(frozen=True)
+class Retarget:
+    """A closing re-target: hold `pitch_rad` until the inertial velocity is `v_meco_fps`
+    (`duration_s` on nominal models) to meet the apsides; `altitude_ft` at MECO predicted."""
+
+    ok: bool
+    pitch_rad: float
+    duration_s: float
+    v_meco_fps: float
+    altitude_ft: float
+    iterations: int
+
+
+def retarget(
+    x: np.ndarray, pitch_rad: float, duration_s: float, aero: AeroTables | None = None
+) -> Retarget:
+    """Closing re-target from x on guidance_pc's inner loop (nominal models, exact
+    Jacobians): damped Newton on (pitch, burn time) for the middles of the perigee and apogee
+    ranges, the pitch held to MECO (the thesis' final-pitch segment). The geodetic altitude
+    and the flight path angle are left free and checked against eq. 4.9 by the caller."""
+    il = guidance_pc.inner_loop(aero)
+    zs = guidance_pc.Z_SCALE
+
+    def evaluate(u: np.ndarray) -> tuple[guidance_pc.Evaluation, np.ndarray, np.ndarray]:
+        c, t = u[0] * zs[0], u[1] * zs[1]
+        ev = il.eval(x, c, 0.0, np.array([c, 0.5 * t, c, 0.5 * t]))
+        j = ev.jac[:2]
+        jac = np.column_stack([j[:, 0] + j[:, 2], 0.5 * (j[:, 1] + j[:, 3])])
+        return ev, ev.r[:2], jac
+
+    u = np.array([pitch_rad / zs[0], max(duration_s, RETARGET_MIN_S) / zs[1]])
+    ev, r, jac = evaluate(u)
+    its = 0
+    while its < guidance_pc.NEWTON_MAX_ITERATIONS and ev.finite:
+        if np.max(np.abs(r)) < guidance_pc.NEWTON_TOLERANCE:
+            break
+        its += 1
+        try:
+            du = -np.linalg.solve(jac, r)
+        except np.linalg.LinAlgError:
+            break
+        f0, step = float(np.linalg.norm(r)), 1.0
+        for _ in range(guidance_pc.LINE_SEARCH_HALVINGS):
+            u_try = u + step * du
+            u_try[1] = max(u_try[1], RETARGET_MIN_S / zs[1])
+            ev_t, r_t, jac_t = evaluate(u_try)
+            if ev_t.finite and np.linalg.norm(r_t) <= (1.0 - guidance_pc.ARMIJO * step) * f0:
+                break
+            step *= 0.5
+        else:
+            break
+        u, ev, r, jac = u_try, ev_t, r_t, jac_t
+    ok = bool(
+        ev.finite and np.max(np.abs(r)) < guidance_pc.NEWTON_TOLERANCE and ev.energy_end < 0.0
+    )
+    return Retarget(
+        ok,
+        float(u[0] * zs[0]),
+        float(u[1] * zs[1]),
+        float(np.linalg.norm(ev.x_end[3:6])),
+        float(ev.g[2]),
+        its,
+    )
+
+
+def _pc_from_here(
+    x: np.ndarray,
+    pitch_deg: float,
+    tgo_s: float,
+    model: NNModel,
+    f: np.ndarray,
+    p_true: tuple[ca.DM, ca.DM],
+    step_s: float,
+    aero: AeroTables | None,
+    segments: list[tuple[np.ndarray, float]],
+    log: list[dict[str, Any]],
+) -> str:
+    """Domain-guard recovery: predictor-corrector from x (re-target every interval, the first
+    warm-started from the networks' answer), flown to MECO."""
+    final_pitch = float(model.nets["closing"](f[None, :4])[0, 0])
+    rest = max(tgo_s - GUIDANCE_INTERVAL_S, 2.0 * GUIDANCE_INTERVAL_S)
+    z = np.array([pitch_deg * C.DEG, 0.5 * rest, final_pitch * C.DEG, 0.5 * rest])
+    c4 = float(model.nets["closing"](f[None, :4])[0, 1])
+    states, entries, end = guidance_pc.pc_loop(x, pitch_deg * C.DEG, z, c4, p_true, step_s, aero)
+    segments.extend(states)
+    log.extend(entries)
+    return end
