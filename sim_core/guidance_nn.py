@@ -51,7 +51,7 @@ import casadi as ca
 import numpy as np
 
 from sim_core import constants as C
-from sim_core import flight, guidance_pc, results
+from sim_core import codegen, flight, guidance_pc, results
 from sim_core.aero import AeroTables
 from sim_core.atmosphere import profile
 from sim_core.case import Case
@@ -66,6 +66,7 @@ FEASIBILITY_BOUND_DEG = 10.0
 DOMAIN_MARGIN = 0.05  # scaled-input tolerance beyond the training box
 MAX_INTERVALS = 1000
 RETARGET_MIN_S = 0.1  # shortest burn time of a closing re-target
+RETARGET_FINAL_S = 3.0  # with less burn time left, the last re-target is flown to MECO
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,7 @@ class NNOptions:
 
     feasibility: bool = True
     retarget: bool = True
+    retarget_every_s: float = 3.0  # re-solve the closing re-target this often
     domain_guard: bool = True
 
 
@@ -109,7 +111,7 @@ def _features() -> ca.Function:
         per / C.FT_PER_NMI,
         apo / C.FT_PER_NMI,
     )
-    return ca.Function("nn_features", [x], [out])
+    return codegen.compiled(ca.Function("nn_features", [x], [out]))
 
 
 def features(x: np.ndarray) -> np.ndarray:
@@ -144,6 +146,7 @@ def fly_nn(
     log: list[dict[str, Any]] = []
     v_meco = math.inf
     phase = "net1"
+    held: tuple[Retarget, float] | None = None  # the last closing re-target and its time [s]
     end = ""
 
     def feasible(t: float, pitch_deg: float) -> tuple[float, bool]:
@@ -190,37 +193,41 @@ def fly_nn(
             continue
         pitch2 = float(nets["net2"](f[None, 4:6])[0, 0])
         final_pitch, v_close = (float(v) for v in nets["closing"](f[None, :4])[0])
-        if options.retarget:
-            prev = log[-1]
+        if options.retarget and (held is None or t - held[1] >= options.retarget_every_s - 1e-9):
             warm = (
-                (prev["pitch_command_deg"] * C.DEG, prev["retarget_burn_s"] - dtg)
-                if prev["phase"] == "retarget"
-                else (pitch2 * C.DEG, tgo)
+                (pitch2 * C.DEG, tgo)
+                if held is None
+                else (held[0].pitch_rad, held[0].duration_s - (t - held[1]))
             )
             rt = retarget(x, warm[0], warm[1], aero)
+            entry["retarget_iterations"] = rt.iterations
             if rt.ok:
-                v_meco = rt.v_meco_fps
-                entry |= {
-                    "phase": "retarget",
-                    "pitch_command_deg": rt.pitch_rad / C.DEG,
-                    "meco_velocity_command_fps": v_meco,
-                    "retarget_burn_s": rt.duration_s,
-                    "predicted_altitude_gd_ft": rt.altitude_ft,
-                    "iterations": rt.iterations,
-                }
-                log.append(entry)
-                if rt.duration_s <= dtg:
-                    raw = flight.pitch_model(aero).fly(
-                        x, np.array([rt.pitch_rad]), v_meco, p_true, step_s
-                    )
-                    segments.append((raw.states, rt.pitch_rad))
-                    end = raw.end_reason
-                    break
-                end = fly(rt.pitch_rad / C.DEG, dtg)
-                if end:
-                    break
-                continue
-            entry["retarget_failed"] = True
+                held = (rt, t)
+            else:
+                entry["retarget_failed"] = True  # the previous solution is held, if any
+        if held is not None:
+            rt, t_rt = held
+            v_meco = rt.v_meco_fps
+            remaining = rt.duration_s - (t - t_rt)
+            entry |= {
+                "phase": "retarget",
+                "pitch_command_deg": rt.pitch_rad / C.DEG,
+                "meco_velocity_command_fps": v_meco,
+                "retarget_burn_s": remaining,
+                "predicted_altitude_gd_ft": rt.altitude_ft,
+            }
+            log.append(entry)
+            if remaining <= RETARGET_FINAL_S:
+                raw = flight.pitch_model(aero).fly(
+                    x, np.array([rt.pitch_rad]), v_meco, p_true, step_s
+                )
+                segments.append((raw.states, rt.pitch_rad))
+                end = raw.end_reason
+                break
+            end = fly(rt.pitch_rad / C.DEG, dtg)
+            if end:
+                break
+            continue
         v_meco = v_close
         if tgo <= dtg:
             pitch, cut = feasible(t, final_pitch)
