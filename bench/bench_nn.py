@@ -17,10 +17,13 @@ For every model, flies the variants of `sim_core.guidance_nn`:
 and prints per variant: share reaching an orbit (MECO, bound, perigee above 0; thesis 98.2%
 "reasonable"), share inside the eq. 4.9 box, mean and max injected weight below the paired
 optimum (thesis 30 lb), apsides errors from the middle of the ranges (thesis +-0.40 nmi
-perigee, +-0.25 nmi apogee), guard activations, and flight wall time per case (goal < 50 ms).
+perigee, +-0.25 nmi apogee), guard activations, and flight wall and CPU time per case
+(goal < 50 ms; the machine is shared, so CPU time is the steadier figure). --stress also flies
+16 cases at 4 sigma, outside the training domain, where the thesis' NN diverges.
 """
 
 import argparse
+import itertools
 import statistics
 import sys
 import tempfile
@@ -29,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sim_core.case import Case
 from sim_core.dispersions import Dispersions, sample_case
 from sim_core.guidance_nn import DEFAULT_MODEL_PATH, THESIS, NNOptions, fly_nn
 from sim_core.guidance_pc import GuidanceFailed
@@ -77,6 +81,53 @@ def _describe(name: str, model: NNModel) -> None:
         )
 
 
+STRESS_SIGMA = 4.0
+
+
+def stress_cases() -> list[Case]:
+    """The 8 corners of the initial state at +-4 sigma (Table 5.1), each with nominal and with
+    4-sigma adverse thrust and aero (low thrust, high drag and lift): far outside training."""
+    k = STRESS_SIGMA
+    out = []
+    for sa, sv, sg in itertools.product((-1, 1), repeat=3):
+        for thr, aero in ((1.0, 1.0), (1 - 0.015 * k, 1 + 0.1 * k)):
+            out.append(
+                Case(
+                    altitude_gd_ft=135_000 + sa * k * 10_000,
+                    velocity_r_fps=6_000 + sv * k * 125,
+                    flight_path_r_deg=7.5 + sg * k * 1.25,
+                    thrust_multiplier=thr,
+                    cd_multiplier=aero,
+                    cl_multiplier=aero,
+                )
+            )
+    return out
+
+
+def _stress(models: dict[str, NNModel]) -> list[str]:
+    """Orbit / in-box counts on the stress cases, per model and variant (no optimum pairing)."""
+    cases = stress_cases()
+    rows = []
+    for mname, model in models.items():
+        for vname, opt in VARIANTS.items():
+            orbit = inside = guarded = 0
+            for case in cases:
+                try:
+                    r = fly_nn(case, model, options=opt)
+                except GuidanceFailed:
+                    continue
+                s = r.summary
+                orbit += s.perigee_altitude_nmi > 0.0 and np.isfinite(s.apogee_altitude_nmi)
+                inside += s.in_target_box
+                guarded += any(e.get("phase") == "pc" for e in r.details["guidance"])
+            rows.append(
+                f"{mname[:14]:14s} {vname:10s} stress ({len(cases)} cases at "
+                f"{STRESS_SIGMA:g} sigma): orbit {orbit}, in box {inside}, guard {guarded}"
+            )
+            print(rows[-1], flush=True)
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", action="append", help="model file(s) (default: the shipped one)")
@@ -85,6 +136,11 @@ def main() -> None:
     ap.add_argument("--cases", type=int, default=100)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--atmosphere", action="store_true", help="dispersed atmospheres too")
+    ap.add_argument(
+        "--stress",
+        action="store_true",
+        help="also the 16 4-sigma corner cases (outside the training domain)",
+    )
     args = ap.parse_args()
     models: dict[str, NNModel] = {}
     if args.train:
@@ -122,16 +178,17 @@ def main() -> None:
     for mname, model in models.items():
         for vname, opt in VARIANTS.items():
             orbit = inside = guarded = 0
-            gaps, per, apo, walls = [], [], [], []
+            gaps, per, apo, walls, cpus = [], [], [], [], []
             for k, case in enumerate(cases):
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 try:
                     r = fly_nn(case, model, options=opt)
                 except GuidanceFailed as exc:
                     print(f"  {mname} {vname} case {k}: FAILED {exc.reason}", file=sys.stderr)
-                    walls.append(time.perf_counter() - t)
                     continue
-                walls.append(time.perf_counter() - t)
+                finally:
+                    walls.append(time.perf_counter() - t)
+                    cpus.append(time.process_time() - c)
                 s = r.summary
                 if s.perigee_altitude_nmi > 0.0 and np.isfinite(s.apogee_altitude_nmi):
                     orbit += 1
@@ -147,9 +204,12 @@ def main() -> None:
                 f"{mname[:14]:14s} {vname:10s} {100 * orbit / n:5.1f}% {100 * inside / n:6.1f}% "
                 f"{np.mean(g):7.1f}lb {np.max(g):6.1f}lb {np.max(np.abs(per)):9.3f}nm "
                 f"{np.max(np.abs(apo)):8.3f}nm {guarded:5d} "
-                f"{1e3 * statistics.median(walls):6.1f}ms {1e3 * max(walls):6.1f}ms"
+                f"{1e3 * statistics.median(walls):6.1f}ms {1e3 * max(walls):6.1f}ms "
+                f"{1e3 * statistics.median(cpus):6.1f}ms"
             )
             print(rows[-1], flush=True)
+    if args.stress:
+        rows += _stress(models)
     print("\n" + header)
     print("\n".join(rows))
     print(

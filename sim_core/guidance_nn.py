@@ -21,23 +21,26 @@ bound is the 10 deg of 5.4.
 
 Beyond the thesis (`NNOptions`; `THESIS` switches them off):
 
-* `retarget`: at the switch, one predictor-corrector inner-loop solve (guidance_pc's
-  `solve_interval`: nominal models, damped Newton on exact Jacobians) from the current state,
-  warm-started from the networks' own answer (c1 = net 2's pitch, c3 = the closing net's
-  final pitch, the time-to-go split between them); its event sequence is then flown to MECO
-  as pc's closing does. This is what puts the orbit inside the eq. 4.9 box: the networks'
-  terminal accuracy (thesis +-0.25 / +-0.40 nmi) is far coarser than the box (0.01 nmi).
-  If the solve fails, the networks close as in the thesis.
-* `domain_guard`: the training domain is the box of each network's training inputs
-  (`TrainedNet.scaled_inputs` beyond +-(1 + DOMAIN_MARGIN)). A state outside net 1's domain
-  before the switch is flown by the predictor-corrector from there on (re-target every
-  interval, the sequence warm-started from the networks' answer, as above), instead of
-  trusting an extrapolating network (the thesis' 1.8% that diverged to the bounds).
+* `retarget`: after the switch, a closing re-target (`retarget`) on guidance_pc's inner loop
+  (nominal models, exact Jacobians): damped Newton on (pitch, burn time) for the middles of
+  the perigee and apogee ranges, the pitch held to MECO as the thesis' final segment,
+  warm-started from net 2's pitch and net 1's time-to-go. Its pitch and MECO velocity are
+  flown, re-solved every `retarget_every_s` (3 s) from the true state (warm start: the last
+  solution), and the last one (under RETARGET_FINAL_S of burn left) is flown to MECO. A
+  failed re-solve holds the last solution; if the first fails, the networks close as in the
+  thesis. This is what puts the orbit inside the eq. 4.9 box: the networks' terminal
+  accuracy (thesis +-0.25 / +-0.40 nmi) is far coarser than the box (0.01 nmi).
+* `domain_guard`: net 1's training domain is a tube along the training trajectories
+  (`nn_model.DomainTube`: the range of altitude, flight path angle and weight in each band
+  of relative velocity). A state further than DOMAIN_LIMIT outside it before the switch is
+  flown by the predictor-corrector from there on (guidance_pc.pc_loop, warm-started from its
+  nominal solution advanced to the current time), instead of trusting an extrapolating
+  network (the thesis' 1.8% that diverged to the feasibility bounds).
 
 details["guidance"]: one entry per interval: time_s, phase ("net1", "net2", "closing",
-"retarget", "pc"), pitch_command_deg, predicted_time_to_go_s, meco_velocity_command_fps,
-feasibility (True if the command was replaced), domain (largest |scaled input| of the
-network in use).
+"retarget", "pc"; after "pc", guidance_pc's entries), pitch_command_deg,
+predicted_time_to_go_s, meco_velocity_command_fps, feasibility (True if the command was
+replaced), domain (net 1's tube distance), retarget_burn_s (burn time left).
 """
 
 import math
@@ -50,8 +53,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from sim_core import constants as C
 from sim_core import codegen, flight, guidance_pc, results
+from sim_core import constants as C
 from sim_core.aero import AeroTables
 from sim_core.atmosphere import profile
 from sim_core.case import Case
@@ -63,7 +66,7 @@ from sim_core.orbit import apsides_expr
 
 DEFAULT_MODEL_PATH = Path(__file__).parent / "data" / "nn_model_default.json"
 FEASIBILITY_BOUND_DEG = 10.0
-DOMAIN_MARGIN = 0.05  # scaled-input tolerance beyond the training box
+DOMAIN_LIMIT = 2.0  # tube widths outside net 1's training tube beyond which it is not trusted
 MAX_INTERVALS = 1000
 RETARGET_MIN_S = 0.1  # shortest burn time of a closing re-target
 RETARGET_FINAL_S = 3.0  # with less burn time left, the last re-target is flown to MECO
@@ -119,10 +122,6 @@ def features(x: np.ndarray) -> np.ndarray:
     return np.asarray(_features()(x)).ravel()
 
 
-def _outside(model: NNModel, name: str, inputs: np.ndarray) -> float:
-    return float(np.max(np.abs(model.nets[name].scaled_inputs(inputs[None, :]))))
-
-
 def fly_nn(
     case: Case,
     model: NNModel,
@@ -157,10 +156,21 @@ def fly_nn(
         return pitch_deg, False
 
     def fly(pitch_deg: float, duration_s: float) -> str:
+        """Hold the pitch for duration_s (math.inf: until MECO); a MECO velocity command the
+        vehicle has already passed cuts off at once."""
         nonlocal x
-        states, reason = guidance_pc.fly_for(
-            x, pitch_deg * C.DEG, duration_s, v_meco, p_true, step_s, aero
-        )
+        if v_meco <= float(np.linalg.norm(x[3:6])):
+            segments.append((x[None, :], pitch_deg * C.DEG))
+            return "meco"
+        if math.isinf(duration_s):
+            raw = flight.pitch_model(aero).fly(
+                x, np.array([pitch_deg * C.DEG]), v_meco, p_true, step_s
+            )
+            states, reason = raw.states, raw.end_reason
+        else:
+            states, reason = guidance_pc.fly_for(
+                x, pitch_deg * C.DEG, duration_s, v_meco, p_true, step_s, aero
+            )
         segments.append((states, pitch_deg * C.DEG))
         x = states[-1]
         return reason
@@ -172,11 +182,12 @@ def fly_nn(
         entry: dict[str, Any] = {"time_s": t, "predicted_time_to_go_s": tgo}
         if phase == "net1" and tgo <= SWITCH_TIME_TO_GO_S:
             phase = "net2"
-        domain = _outside(model, "net1", f[:4])
-        if phase == "net1" and options.domain_guard and domain > 1.0 + DOMAIN_MARGIN:
-            entry |= {"phase": "pc", "domain": domain}
+        domain = model.tube.distance(f[:4])
+        if phase == "net1" and options.domain_guard and domain > DOMAIN_LIMIT:
+            pitch, _ = feasible(t, math.inf)  # the thesis' fallback: the nominal pitch fit
+            entry |= {"phase": "pc", "domain": domain, "pitch_command_deg": pitch}
             log.append(entry)
-            end = _pc_from_here(x, pitch1, tgo, model, f, p_true, step_s, aero, segments, log)
+            end = _pc_from_here(x, pitch * C.DEG, p_true, step_s, aero, segments, log)
             break
         if phase == "net1":
             pitch, cut = feasible(t, pitch1)
@@ -218,11 +229,7 @@ def fly_nn(
             }
             log.append(entry)
             if remaining <= RETARGET_FINAL_S:
-                raw = flight.pitch_model(aero).fly(
-                    x, np.array([rt.pitch_rad]), v_meco, p_true, step_s
-                )
-                segments.append((raw.states, rt.pitch_rad))
-                end = raw.end_reason
+                end = fly(rt.pitch_rad / C.DEG, math.inf)
                 break
             end = fly(rt.pitch_rad / C.DEG, dtg)
             if end:
@@ -238,9 +245,7 @@ def fly_nn(
                 "meco_velocity_command_fps": v_meco,
             }
             log.append(entry)
-            raw = flight.pitch_model(aero).fly(x, np.array([pitch * C.DEG]), v_meco, p_true, step_s)
-            segments.append((raw.states, pitch * C.DEG))
-            end = raw.end_reason
+            end = fly(pitch, math.inf)
             break
         pitch, cut = feasible(t, pitch2)
         entry |= {
@@ -248,7 +253,6 @@ def fly_nn(
             "pitch_command_deg": pitch,
             "feasibility": cut,
             "meco_velocity_command_fps": v_meco,
-            "domain": _outside(model, "net2", f[4:6]),
         }
         log.append(entry)
         end = fly(pitch, dtg)
@@ -328,23 +332,25 @@ def retarget(
 
 def _pc_from_here(
     x: np.ndarray,
-    pitch_deg: float,
-    tgo_s: float,
-    model: NNModel,
-    f: np.ndarray,
+    theta_rad: float,
     p_true: tuple[ca.DM, ca.DM],
     step_s: float,
     aero: AeroTables | None,
     segments: list[tuple[np.ndarray, float]],
     log: list[dict[str, Any]],
 ) -> str:
-    """Domain-guard recovery: predictor-corrector from x (re-target every interval, the first
-    warm-started from the networks' answer), flown to MECO."""
-    final_pitch = float(model.nets["closing"](f[None, :4])[0, 0])
-    rest = max(tgo_s - GUIDANCE_INTERVAL_S, 2.0 * GUIDANCE_INTERVAL_S)
-    z = np.array([pitch_deg * C.DEG, 0.5 * rest, final_pitch * C.DEG, 0.5 * rest])
-    c4 = float(model.nets["closing"](f[None, :4])[0, 1])
-    states, entries, end = guidance_pc.pc_loop(x, pitch_deg * C.DEG, z, c4, p_true, step_s, aero)
+    """Domain-guard recovery: the predictor-corrector from x to MECO, theta flown during its
+    first interval, warm-started from its nominal solution advanced to the current time."""
+    nom = guidance_pc.nominal_solution(aero)
+    dtg = guidance_pc.guidance_interval(float(x[7]))
+    c1, c2, c3, t3 = nom.z
+    elapsed = float(x[7]) + dtg  # the sequence starts after this interval
+    if c2 - elapsed >= dtg:
+        z = np.array([c1, c2 - elapsed, c3, t3])
+    else:  # past the nominal's second segment: its last pitch over the rest, split in two
+        rest = max(c2 + t3 - elapsed, 2.0 * dtg)
+        z = np.array([c3, 0.5 * rest, c3, 0.5 * rest])
+    states, entries, end = guidance_pc.pc_loop(x, theta_rad, z, nom.c4_fps, p_true, step_s, aero)
     segments.extend(states)
     log.extend(entries)
     return end

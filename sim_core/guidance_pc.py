@@ -481,7 +481,7 @@ def fly_for(x: np.ndarray, pitch_rad: float, duration_s: float, v_meco_fps: floa
     return states, end
 
 
-def _shift(z: np.ndarray, dtg_s: float) -> tuple[np.ndarray, str]:
+def shift_warm_start(z: np.ndarray, dtg_s: float) -> tuple[np.ndarray, str]:
     """Warm start for the next interval: the previous solution one interval later (c2 -= dtg);
     when c2 runs out, c3 is promoted to the first segment (the known pitfall)."""
     c1, c2, c3, t3 = z
@@ -508,7 +508,7 @@ def fly_pc(case: Case, step_s: float = 1.0, aero: AeroTables | None = None
     nom = nominal_solution(aero)  # built once per process; not in wall_time_s
     t_start = time.perf_counter()
     p_true = flight.split_parameters(case.parameters())  # the "actual" vehicle (outer loop)
-    z_warm, _ = _shift(nom.z, guidance_interval(0.0))
+    z_warm, _ = shift_warm_start(nom.z, guidance_interval(0.0))
     segments, log, end = pc_loop(case.initial_state(), float(nom.z[0]), z_warm, nom.c4_fps,
                                  p_true, step_s, aero)  # fmt: skip
     x = segments[-1][0][-1]
@@ -574,7 +574,7 @@ def pc_loop(x: np.ndarray, theta: float, z_warm: np.ndarray, c4: float,
         if end:
             break
         theta = float(z[0])
-        z_warm, note = _shift(z, guidance_interval(float(x[7])))
+        z_warm, note = shift_warm_start(z, guidance_interval(float(x[7])))
         if note:
             entry["recoveries"].append(note)
     else:

@@ -31,6 +31,8 @@ from sim_core.nn_training_set import TrainingSet
 FORMAT = "ascent-nn-model/1"
 HIDDEN = (20, 20)  # thesis 4.3.1
 VALIDATION_SHARE = 0.15  # share of the training cases held out for validation
+TUBE_BINS = 40  # relative-velocity bins of the domain tube
+TUBE_MIN_WIDTH = 0.02  # narrowest tube width, as a share of the input's half-range
 
 
 class ModelError(Exception):
@@ -100,11 +102,69 @@ class TrainedNet:
 
 
 @dataclass(frozen=True)
+class DomainTube:
+    """Net 1's training domain as a tube along the trajectories: in each of TUBE_BINS bins of
+    relative velocity (monotonic along a burn), the range of the other three inputs
+    (geodetic altitude, relative flight path angle, weight) over the training set. Distances
+    are in widths of the tube at that velocity (at least TUBE_MIN_WIDTH of the input's
+    half-range over the whole set, for bins where all cases agree, e.g. the initial weight)."""
+
+    velocity_edges_fps: np.ndarray  # (TUBE_BINS + 1,)
+    lo: np.ndarray  # (TUBE_BINS, 3)
+    hi: np.ndarray  # (TUBE_BINS, 3)
+    half: np.ndarray  # (3,) the inputs' half-ranges over the whole set: the distance unit
+
+    @classmethod
+    def fit(cls, inputs: np.ndarray, bins: int = TUBE_BINS) -> "DomainTube":
+        v = inputs[:, 0]
+        edges = np.linspace(v.min(), v.max(), bins + 1)
+        k = np.clip(np.searchsorted(edges, v, side="right") - 1, 0, bins - 1)
+        lo = np.full((bins, 3), np.nan)
+        hi = np.full((bins, 3), np.nan)
+        for b in range(bins):
+            rows = inputs[k == b, 1:]
+            if len(rows):
+                lo[b], hi[b] = rows.min(axis=0), rows.max(axis=0)
+        filled = ~np.isnan(lo[:, 0])
+        centers = 0.5 * (edges[1:] + edges[:-1])
+        for j in range(3):  # an empty bin takes its neighbours' range
+            lo[:, j] = np.interp(centers, centers[filled], lo[filled, j])
+            hi[:, j] = np.interp(centers, centers[filled], hi[filled, j])
+        half = 0.5 * (inputs[:, 1:].max(axis=0) - inputs[:, 1:].min(axis=0))
+        return cls(edges, lo, hi, np.where(half > 0.0, half, 1.0))
+
+    def distance(self, x: np.ndarray) -> float:
+        """How far net 1's inputs x (4,) lie outside the tube, in tube widths (0 inside; a
+        velocity beyond the tube's ends counts in bin widths)."""
+        v, e = float(x[0]), self.velocity_edges_fps
+        k = min(max(int(np.searchsorted(e, v, side="right")) - 1, 0), len(self.lo) - 1)
+        out = np.maximum(self.lo[k] - x[1:], 0.0) + np.maximum(x[1:] - self.hi[k], 0.0)
+        width = np.maximum(self.hi[k] - self.lo[k], TUBE_MIN_WIDTH * self.half)
+        dv = max(e[0] - v, v - e[-1], 0.0) / (e[1] - e[0])
+        return float(max(np.max(out / width), dv))
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "velocity_edges_fps": self.velocity_edges_fps.tolist(),
+            "lo": self.lo.tolist(),
+            "hi": self.hi.tolist(),
+            "half": self.half.tolist(),
+        }
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> "DomainTube":
+        return cls(
+            *(np.array(d[k], dtype=float) for k in ("velocity_edges_fps", "lo", "hi", "half"))
+        )
+
+
+@dataclass(frozen=True)
 class NNModel:
     """The three networks, the feasibility fit and the provenance (`meta`)."""
 
     nets: dict[str, TrainedNet]
     pitch_fit_deg: np.ndarray  # cubic coefficients (numpy.polyval order) of pitch vs time [s]
+    tube: DomainTube
     meta: dict[str, Any]
 
     def to_json(self) -> dict[str, Any]:
@@ -113,6 +173,7 @@ class NNModel:
             "sim_core_version": sim_core.__version__,
             "meta": self.meta,
             "pitch_fit_deg": self.pitch_fit_deg.tolist(),
+            "tube": self.tube.to_json(),
             "nets": {k: v.to_json() for k, v in self.nets.items()},
         }
 
@@ -153,12 +214,13 @@ def load_model(path: str | Path) -> NNModel:
     try:
         nets = {k: TrainedNet.from_json(v) for k, v in raw["nets"].items()}
         fit = np.array(raw["pitch_fit_deg"], dtype=float)
+        tube = DomainTube.from_json(raw["tube"])
     except (KeyError, TypeError, ValueError) as exc:
         raise ModelError(f"{path}: malformed model ({exc!r})") from None
     missing = {"net1", "net2", "closing"} - set(nets)
     if missing or fit.shape != (4,):
         raise ModelError(f"{path}: malformed model (missing {sorted(missing) or 'pitch fit'})")
-    return NNModel(nets, fit, dict(raw["meta"]) | {"content_sha256": digest})
+    return NNModel(nets, fit, tube, dict(raw["meta"]) | {"content_sha256": digest})
 
 
 def _rms(tn: TrainedNet, s: TrainingSet) -> tuple[float, ...]:
@@ -249,5 +311,6 @@ def train_model(
     return NNModel(
         nets,
         np.asarray(pitch_fit_deg, dtype=float),
+        DomainTube.fit(sets["net1"].inputs),
         meta | {"seed": seed, "validation_cases": val.tolist()},
     )

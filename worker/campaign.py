@@ -55,12 +55,13 @@ class CampaignDefinition(BaseModel):
 
 
 PRESETS: dict[str, dict[str, object]] = {
-    # thesis chapter 5: 500 cases, Table 5.1 dispersions, the methods that have landed (NN
-    # joins when it does); openloop flies the nominal optimum's table (thesis fig. 5.1)
+    # thesis chapter 5: 500 cases, Table 5.1 dispersions, every method; openloop flies the
+    # nominal optimum's table (thesis fig. 5.1); nn and nn-thesis fly the shipped model
+    # (sim_core/data/nn_model_default.json) unless settings.nn_model_path says otherwise
     "thesis": {
         "name": "thesis",
         "cases": THESIS_CASES,
-        "methods": ["optimize", "pc", "pc-optimal", "openloop"],
+        "methods": ["optimize", "pc", "pc-optimal", "openloop", "nn", "nn-thesis"],
     },  # fmt: skip
 }
 

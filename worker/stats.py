@@ -20,6 +20,7 @@ THESIS_FIGURES = {  # thesis chapter 5 (500 dispersed cases), for side-by-side t
     "optimize": "458/500 first try (42 by hand); mean within 25 lb of nominal",
     "pc": "500/500 orbit, 99.6% in box; 1,040 lb (232.8 ft/s) below optimum",
     "nn": "98.2% reasonable orbit; 30 lb (6.6 ft/s) below optimum; +-0.25/0.40 nmi",
+    "nn-thesis": "98.2% reasonable orbit; 30 lb (6.6 ft/s) below optimum; +-0.25/0.40 nmi",
 }
 PERIGEE_MID_NMI = 0.5 * sum(C.TARGET_PERIGEE_NMI)
 APOGEE_MID_NMI = 0.5 * sum(C.TARGET_APOGEE_NMI)

@@ -127,3 +127,21 @@ def test_a_campaign_flies_nn_with_the_model_file(trained, tmp_path):
         (r.method, r.status, r.failure_reason) for r in rows
     ]
     engine.dispose()
+
+
+@pytest.mark.slow
+def test_full_thesis_training_run_flies_the_nominal_within_a_tenth_of_a_percent(tmp_path):
+    """The done-when of issue 5: `ascent nn train` with the thesis' 125 cases and 500 epochs,
+    then the nominal flown within 0.1% of the optimized injected weight, inside the box."""
+    out = tmp_path / "model.json"
+    assert main(["nn", "train", "--out", str(out), "--work-dir", str(tmp_path / "w")]) == 0
+    model = load_model(out)
+    assert model.meta["cases_converged"] >= 100
+    assert model.nets["net1"].validation_rms[0] < 0.2  # pitch [deg]
+    assert model.nets["net1"].validation_rms[1] < 0.2  # time-to-go [s]
+    optimum = model.meta["nominal_optimum_weight_lb"]
+    for options in (guidance_nn.THESIS, guidance_nn.NNOptions()):
+        s = guidance_nn.fly_nn(Case(), model, options=options).summary
+        assert s.end_reason == "meco"
+        assert abs(s.injected_weight_lb - optimum) < 1e-3 * optimum
+    assert s.in_target_box

@@ -1,0 +1,74 @@
+"""NN guidance with the shipped model (sim_core/data/nn_model_default.json): it loads for this
+sim_core version, flies the nominal within 0.1% of the optimum, and each addition works."""
+
+import numpy as np
+import pytest
+
+import sim_core
+from sim_core import guidance_nn
+from sim_core.case import Case
+from sim_core.nn_model import load_model
+
+NOMINAL_OPTIMUM_LB = 50413.8  # README: the nominal optimum at 1 s (stand-in aero)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(guidance_nn.DEFAULT_MODEL_PATH)
+
+
+def test_shipped_model_matches_this_sim_core(model):
+    raw_version = model.to_json()["sim_core_version"]
+    assert raw_version == sim_core.__version__
+    assert model.meta["cases_converged"] >= 100 and model.meta["seed"] == 431
+    assert model.meta["nominal_optimum_weight_lb"] == pytest.approx(NOMINAL_OPTIMUM_LB, abs=1.0)
+    for net in model.nets.values():
+        assert all(v < 1.0 for v in net.validation_rms[:1])  # pitch within a degree
+
+
+def test_nominal_flight_within_a_tenth_of_a_percent_of_the_optimum_and_in_the_box(model):
+    r = guidance_nn.fly_nn(Case(), model)
+    s = r.summary
+    assert s.end_reason == "meco" and s.in_target_box
+    assert abs(s.injected_weight_lb - NOMINAL_OPTIMUM_LB) < 1e-3 * NOMINAL_OPTIMUM_LB
+    phases = [e["phase"] for e in r.details["guidance"]]
+    assert phases[0] == "net1" and phases[-1] == "retarget" and "pc" not in phases
+
+
+def test_thesis_variant_reaches_orbit_near_the_optimum(model):
+    r = guidance_nn.fly_nn(Case(), model, options=guidance_nn.THESIS, method="nn-thesis")
+    s = r.summary
+    assert r.method == "nn-thesis" and s.end_reason == "meco"
+    assert abs(s.perigee_altitude_nmi - 50.0) < 0.5 and abs(s.apogee_altitude_nmi - 100.0) < 0.5
+    assert abs(s.injected_weight_lb - NOMINAL_OPTIMUM_LB) < 1e-3 * NOMINAL_OPTIMUM_LB
+    assert [e["phase"] for e in r.details["guidance"]][-1] == "closing"
+
+
+def test_tube_distance_zero_on_the_nominal_path_and_large_off_it(model):
+    x = Case().initial_state()
+    f = guidance_nn.features(x)
+    assert model.tube.distance(f[:4]) == 0.0
+    far = f[:4] + np.array([0.0, 60_000.0, 0.0, 0.0])  # 60 kft above any training state
+    assert model.tube.distance(far) > guidance_nn.DOMAIN_LIMIT
+
+
+def test_closing_retarget_meets_the_apsides_from_ten_seconds_out(model):
+    r = guidance_nn.fly_nn(Case(), model, options=guidance_nn.THESIS)
+    h = r.history
+    t = np.asarray(h.time_s)
+    j = int(np.searchsorted(t, t[-1] - 10.0))
+    x = np.r_[h.position_eci_ft[j], h.velocity_eci_fps[j], h.weight_lb[j], t[j]]
+    rt = guidance_nn.retarget(x, np.radians(h.pitch_r_deg[j]), t[-1] - t[j])
+    assert rt.ok and rt.iterations >= 1
+    assert 5.0 < rt.duration_s < 15.0 and 25_000.0 < rt.v_meco_fps < 26_000.0
+    assert 374_000.0 < rt.altitude_ft < 381_000.0
+
+
+def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector(model):
+    """A 4-sigma initial state (low, fast, steep) where the thesis' NN diverges: the guard
+    sees it leave the tube and the predictor-corrector takes it into the box."""
+    case = Case(altitude_gd_ft=95_000.0, velocity_r_fps=6_500.0, flight_path_r_deg=12.5)
+    r = guidance_nn.fly_nn(case, model)
+    phases = [e.get("phase") for e in r.details["guidance"]]
+    assert "pc" in phases
+    assert r.summary.end_reason == "meco" and r.summary.in_target_box
