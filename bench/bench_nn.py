@@ -15,11 +15,13 @@ For every model, flies the variants of `sim_core.guidance_nn`:
 * +guard: and the training-domain guard (predictor-corrector once outside the domain);
 
 and prints per variant: share reaching an orbit (MECO, bound, perigee above 0; thesis 98.2%
-"reasonable"), share inside the eq. 4.9 box, mean and max injected weight below the paired
-optimum (thesis 30 lb), apsides errors from the middle of the ranges (thesis +-0.40 nmi
-perigee, +-0.25 nmi apogee), guard activations, and flight wall and CPU time per case
-(goal < 50 ms; the machine is shared, so CPU time is the steadier figure). --stress also flies
-16 cases at 4 sigma, outside the training domain, where the thesis' NN diverges.
+"reasonable"), share inside the eq. 4.9 box, mean, min and max injected weight below the
+paired optimum (thesis 30 lb; the NN's pitch is not bound to the optimizer's 10-node alpha
+table, so it can beat that "optimum" slightly), apsides errors from the middle of the ranges
+(thesis +-0.40 nmi perigee, +-0.25 nmi apogee), guard activations, and flight wall and CPU
+time per case (goal < 50 ms; the machine is shared, so CPU time is the steadier figure).
+--stress also flies 16 cases at 4 sigma, outside the training domain, where the thesis' NN
+diverges.
 """
 
 import argparse
@@ -171,7 +173,7 @@ def main() -> None:
     )
     header = (
         f"{'model':14s} {'variant':10s} {'orbit':>6s} {'in box':>7s} {'gap mean':>9s} "
-        f"{'gap max':>8s} {'perigee err':>11s} {'apogee err':>10s} {'guard':>5s} "
+        f"{'gap min':>8s} {'gap max':>8s} {'perigee err':>11s} {'apogee err':>10s} {'guard':>5s} "
         f"{'wall med':>8s} {'wall max':>8s}"
     )
     rows = []
@@ -202,7 +204,8 @@ def main() -> None:
             g = g[np.isfinite(g)]
             rows.append(
                 f"{mname[:14]:14s} {vname:10s} {100 * orbit / n:5.1f}% {100 * inside / n:6.1f}% "
-                f"{np.mean(g):7.1f}lb {np.max(g):6.1f}lb {np.max(np.abs(per)):9.3f}nm "
+                f"{np.mean(g):7.1f}lb {np.min(g):6.1f}lb {np.max(g):6.1f}lb "
+                f"{np.max(np.abs(per)):9.3f}nm "
                 f"{np.max(np.abs(apo)):8.3f}nm {guarded:5d} "
                 f"{1e3 * statistics.median(walls):6.1f}ms {1e3 * max(walls):6.1f}ms "
                 f"{1e3 * statistics.median(cpus):6.1f}ms"

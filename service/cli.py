@@ -122,7 +122,7 @@ def _nn(
     phases = [e.get("phase") for e in g] if isinstance(g, list) else []
     return r, {"guidance_intervals": len(phases),
                "phases": {p: phases.count(p) for p in dict.fromkeys(phases)},
-               "model_sha256": model.meta["content_sha256"]}  # fmt: skip
+               "model_sha256": model.content_sha256}  # fmt: skip
 
 
 def _optimize(

@@ -77,7 +77,10 @@ def cmd_show(args: argparse.Namespace) -> int:
         }
         for name, n in model.nets.items()
     }
-    meta = {k: v for k, v in model.meta.items() if k != "failures"}
+    meta = {k: v for k, v in model.meta.items() if k not in ("failures", "validation_cases")}
+    meta["validation_cases"] = len(model.meta.get("validation_cases", []))
+    meta["failures"] = model.meta.get("failures", [])
+    meta["content_sha256"] = model.content_sha256
     print(json.dumps({"meta": meta, "nets": nets}, indent=1))
     return 0
 

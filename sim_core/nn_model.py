@@ -166,6 +166,7 @@ class NNModel:
     pitch_fit_deg: np.ndarray  # cubic coefficients (numpy.polyval order) of pitch vs time [s]
     tube: DomainTube
     meta: dict[str, Any]
+    content_sha256: str = ""  # of the file it was loaded from (not part of the content)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -220,7 +221,7 @@ def load_model(path: str | Path) -> NNModel:
     missing = {"net1", "net2", "closing"} - set(nets)
     if missing or fit.shape != (4,):
         raise ModelError(f"{path}: malformed model (missing {sorted(missing) or 'pitch fit'})")
-    return NNModel(nets, fit, tube, dict(raw["meta"]) | {"content_sha256": digest})
+    return NNModel(nets, fit, tube, dict(raw["meta"]), digest)
 
 
 def _rms(tn: TrainedNet, s: TrainingSet) -> tuple[float, ...]:

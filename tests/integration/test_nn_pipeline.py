@@ -55,7 +55,7 @@ def test_saved_model_reloads_to_bit_identical_outputs(trained, tmp_path):
     again = tmp_path / "again.json"
     digest = save_model(a, again)
     b = load_model(again)
-    assert digest == a.meta["content_sha256"] == b.meta["content_sha256"]
+    assert digest == a.content_sha256 == b.content_sha256
     x = np.array([[6000.0, 135000.0, 7.5, 304863.0], [20000.0, 360000.0, 1.2, 90000.0]])
     for name in ("net1", "closing"):
         assert np.array_equal(a.nets[name](x), b.nets[name](x))

@@ -44,11 +44,12 @@ def test_thesis_variant_reaches_orbit_near_the_optimum(model):
     assert [e["phase"] for e in r.details["guidance"]][-1] == "closing"
 
 
-def test_tube_distance_zero_on_the_nominal_path_and_large_off_it(model):
-    x = Case().initial_state()
-    f = guidance_nn.features(x)
-    assert model.tube.distance(f[:4]) == 0.0
-    far = f[:4] + np.array([0.0, 60_000.0, 0.0, 0.0])  # 60 kft above any training state
+def test_tube_distance_small_on_the_nominal_path_and_large_off_it(model):
+    r = guidance_nn.fly_nn(Case(), model)
+    distances = [e["domain"] for e in r.details["guidance"] if "domain" in e]
+    assert len(distances) > 200 and max(distances) < 0.1  # (training samples start 0-10 s in)
+    f = guidance_nn.features(Case().initial_state())
+    far = f[:4] + np.array([0.0, 200_000.0, 0.0, 0.0])  # 200 kft above any training state
     assert model.tube.distance(far) > guidance_nn.DOMAIN_LIMIT
 
 
@@ -65,10 +66,14 @@ def test_closing_retarget_meets_the_apsides_from_ten_seconds_out(model):
 
 
 def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector(model):
-    """A 4-sigma initial state (low, fast, steep) where the thesis' NN diverges: the guard
-    sees it leave the tube and the predictor-corrector takes it into the box."""
-    case = Case(altitude_gd_ft=95_000.0, velocity_r_fps=6_500.0, flight_path_r_deg=12.5)
+    """A 4-sigma initial state (high, fast, shallow) that leaves the training tube: the
+    thesis' NN drifts off (outside the box), the guard hands it to the predictor-corrector,
+    which takes it into the box."""
+    case = Case(altitude_gd_ft=175_000.0, velocity_r_fps=6_500.0, flight_path_r_deg=2.5)
+    thesis = guidance_nn.fly_nn(case, model, options=guidance_nn.THESIS)
+    assert not thesis.summary.in_target_box
     r = guidance_nn.fly_nn(case, model)
-    phases = [e.get("phase") for e in r.details["guidance"]]
-    assert "pc" in phases
+    g = r.details["guidance"]
+    first = next(e for e in g if e.get("phase") == "pc")
+    assert first["domain"] > guidance_nn.DOMAIN_LIMIT and first["time_s"] > 0.0
     assert r.summary.end_reason == "meco" and r.summary.in_target_box
