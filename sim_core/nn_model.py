@@ -12,6 +12,7 @@ JSON of everything else. `load_model` refuses a missing, unreadable, altered (ha
 or other-version file with `ModelError`: a model is never retrained or silently reinterpreted.
 """
 
+import bisect
 import hashlib
 import json
 import os
@@ -133,15 +134,27 @@ class DomainTube:
         half = 0.5 * (inputs[:, 1:].max(axis=0) - inputs[:, 1:].min(axis=0))
         return cls(edges, lo, hi, np.where(half > 0.0, half, 1.0))
 
+    @cached_property
+    def _rows(self) -> tuple[list[float], list[tuple[tuple[float, float, float], ...]]]:
+        """Plain-float copies for `distance` (called every guidance interval: ~2 us, not the
+        ~15 us of numpy on 3-vectors): edges, and per bin (lo, hi, width) per input."""
+        width = np.maximum(self.hi - self.lo, TUBE_MIN_WIDTH * self.half)
+        bins = [
+            tuple(zip(lo, hi, w, strict=True))
+            for lo, hi, w in zip(self.lo.tolist(), self.hi.tolist(), width.tolist(), strict=True)
+        ]
+        return self.velocity_edges_fps.tolist(), bins
+
     def distance(self, x: np.ndarray) -> float:
         """How far net 1's inputs x (4,) lie outside the tube, in tube widths (0 inside; a
         velocity beyond the tube's ends counts in bin widths)."""
-        v, e = float(x[0]), self.velocity_edges_fps
-        k = min(max(int(np.searchsorted(e, v, side="right")) - 1, 0), len(self.lo) - 1)
-        out = np.maximum(self.lo[k] - x[1:], 0.0) + np.maximum(x[1:] - self.hi[k], 0.0)
-        width = np.maximum(self.hi[k] - self.lo[k], TUBE_MIN_WIDTH * self.half)
-        dv = max(e[0] - v, v - e[-1], 0.0) / (e[1] - e[0])
-        return float(max(np.max(out / width), dv))
+        edges, bins = self._rows
+        v, *rest = (float(c) for c in x)
+        k = min(max(bisect.bisect_right(edges, v) - 1, 0), len(bins) - 1)
+        d = max(edges[0] - v, v - edges[-1], 0.0) / (edges[1] - edges[0])
+        for value, (lo, hi, w) in zip(rest, bins[k], strict=True):
+            d = max(d, (lo - value) / w, (value - hi) / w)
+        return d
 
     def to_json(self) -> dict[str, Any]:
         return {

@@ -103,15 +103,18 @@ def _nn(case: Case, s: MethodSettings, thesis: bool) -> FlightResult:
     )
     from sim_core.nn_model import ModelError
 
+    path = s.nn_model_path or str(DEFAULT_MODEL_PATH)
     try:
-        model = cached_model(s.nn_model_path or str(DEFAULT_MODEL_PATH))
+        model = cached_model(path)
     except ModelError as exc:
         raise RunFailed(f"nn model: {exc}") from exc
     name = "nn-thesis" if thesis else "nn"
     try:
-        return fly_nn(case, model, s.step_s, None, THESIS if thesis else NNOptions(), name)
+        r = fly_nn(case, model, s.step_s, None, THESIS if thesis else NNOptions(), name)
     except GuidanceFailed as exc:
         raise RunFailed(f"neural network: {exc.reason}") from exc
+    provenance = {"nn_model_path": path, "nn_model_sha256": model.content_sha256}
+    return r.model_copy(update={"details": dict(r.details) | provenance})
 
 
 def run_nn(case: Case, s: MethodSettings) -> FlightResult:

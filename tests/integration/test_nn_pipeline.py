@@ -126,6 +126,8 @@ def test_a_campaign_flies_nn_with_the_model_file(trained, tmp_path):
     assert all(r.status == "done" and r.end_reason == "meco" for r in rows), [
         (r.method, r.status, r.failure_reason) for r in rows
     ]
+    digest = load_model(trained[0]).content_sha256
+    assert all(r.details["nn_model_sha256"] == digest for r in rows)
     engine.dispose()
 
 
