@@ -174,7 +174,7 @@ def main() -> None:
     header = (
         f"{'model':14s} {'variant':10s} {'orbit':>6s} {'in box':>7s} {'gap mean':>9s} "
         f"{'gap min':>8s} {'gap max':>8s} {'perigee err':>11s} {'apogee err':>10s} {'guard':>5s} "
-        f"{'wall med':>8s} {'wall max':>8s}"
+        f"{'wall med':>8s} {'wall max':>8s} {'cpu med':>8s}"
     )
     rows = []
     for mname, model in models.items():

@@ -87,6 +87,7 @@ THESIS = NNOptions(retarget=False, domain_guard=False)
 
 @lru_cache(maxsize=4)
 def _cached(path: str, mtime_ns: int, size: int) -> NNModel:
+    """load_model(path); the file's mtime and size are part of the cache key only."""
     return load_model(path)
 
 
