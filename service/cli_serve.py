@@ -22,7 +22,7 @@ WORKER_STOP_S = 30.0
 
 
 def _worker_child(settings: Any, workers: int | None) -> subprocess.Popen[bytes]:
-    from worker.engine import die_with_parent
+    from worker.executors import die_with_parent
 
     cmd = [sys.executable, "-m", "service.cli", "worker"]
     if workers:
