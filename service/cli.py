@@ -12,7 +12,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from service.cli_campaign import _positive_int, add_campaign_commands
+from service.cli_campaign import add_campaign_commands
 from service.cli_nn import add_nn_commands, load_model_or_error
 from service.cli_serve import add_serve_command
 from service.errors import UserError
@@ -242,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--plot", metavar="FILE.png", help="write a plot of the time histories")
     fly.set_defaults(func=cmd_fly)
     add_campaign_commands(sub)
-    add_serve_command(sub, _positive_int)
+    add_serve_command(sub)
     add_nn_commands(sub)
     return parser
 

@@ -16,6 +16,8 @@ from typing import Any
 import sqlalchemy as sa
 from pydantic import ValidationError
 
+from service.cli_types import positive_int
+
 
 def _user_error(msg: str) -> Exception:
     from service.errors import UserError
@@ -324,16 +326,6 @@ def cmd_worker(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1: {v}")
-    return v
-
-
 def _executor_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--executor", metavar="local|dask://HOST:PORT",
                    help="where runs execute: the local process pool (default: ASCENT_EXECUTOR "
@@ -366,14 +358,14 @@ def add_campaign_commands(subparsers: Any) -> None:
     run.add_argument("--methods", metavar="M1,M2", help="comma-separated methods")
     run.add_argument("--kind", choices=("dispersion", "survey"), help="default: dispersion")
     run.add_argument("--name", help="a name for the campaign")
-    run.add_argument("--workers", type=_positive_int, help="pool processes (default: CPUs)")
+    run.add_argument("--workers", type=positive_int, help="pool processes (default: CPUs)")
     _executor_option(run)
     _store_options(run)
     run.set_defaults(func=cmd_campaign_run)
 
     res = csub.add_parser("resume", help="run what is left of a stored campaign")
     res.add_argument("id", type=int)
-    res.add_argument("--workers", type=_positive_int)
+    res.add_argument("--workers", type=positive_int)
     _executor_option(res)
     _store_options(res)
     res.set_defaults(func=cmd_campaign_resume)
@@ -411,7 +403,7 @@ def add_campaign_commands(subparsers: Any) -> None:
     wrk = subparsers.add_parser("worker", help="process queued runs of any campaign",
                                 description="Long-running worker: claims queued runs of any "
                                 "campaign until interrupted (SIGINT/SIGTERM).")  # fmt: skip
-    wrk.add_argument("--workers", type=_positive_int, help="pool processes (default: CPUs)")
+    wrk.add_argument("--workers", type=positive_int, help="pool processes (default: CPUs)")
     wrk.add_argument("--once", action="store_true", help="exit when no run is queued or running")
     _executor_option(wrk)
     _store_options(wrk)

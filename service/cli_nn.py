@@ -14,6 +14,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from service.cli_types import positive_int, seed, sigma_scale
+
 DEFAULT_SEED = 431  # thesis 4.3.1; any seed but the campaigns' and benchmarks' (0, 1)
 
 
@@ -85,36 +87,6 @@ def cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
-    return v
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 0 <= v < 2**63:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {v}")
-    return v
-
-
-def _scale(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0.0 < v <= 5.0:
-        raise argparse.ArgumentTypeError(f"must be in (0, 5], got {v}")
-    return v
-
-
 def add_nn_commands(sub: Any) -> None:
     """Add `nn train` and `nn show` to the `ascent` subparsers."""
     from worker.nn_training import THESIS_TRAINING_CASES
@@ -134,31 +106,31 @@ def add_nn_commands(sub: Any) -> None:
     )
     tr.add_argument(
         "--cases",
-        type=_positive_int,
+        type=positive_int,
         default=THESIS_TRAINING_CASES,
         help="optimizations to attempt (default: %(default)s, the thesis')",
     )
     tr.add_argument(
         "--seed",
-        type=_seed,
+        type=seed,
         default=DEFAULT_SEED,
         help="seed of the training draws and weights (default: %(default)s)",
     )
     tr.add_argument(
         "--workers",
-        type=_positive_int,
+        type=positive_int,
         default=2,
         help="worker processes for the optimizations (default: %(default)s)",
     )
     tr.add_argument(
         "--sigma-scale",
-        type=_scale,
+        type=sigma_scale,
         default=1.0,
         help="initial-state sigmas x this (default: %(default)s; the thesis retried with 1.5)",
     )
     tr.add_argument(
         "--epochs",
-        type=_positive_int,
+        type=positive_int,
         default=500,
         help="Levenberg-Marquardt epoch cap (default: %(default)s, thesis)",
     )

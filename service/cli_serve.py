@@ -16,6 +16,7 @@ from typing import Any
 
 import sqlalchemy as sa
 
+from service.cli_types import positive_int
 from service.errors import UserError
 
 WORKER_STOP_S = 30.0
@@ -73,7 +74,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_serve_command(subparsers: Any, positive_int: Any) -> None:
+def add_serve_command(subparsers: Any) -> None:
     """Add `serve` to the `ascent` parser."""
     p = subparsers.add_parser(
         "serve",
