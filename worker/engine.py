@@ -314,6 +314,9 @@ class Worker:
                         if on_progress:
                             on_progress()
                 self._check_timeouts()
+                if self.executor.stalled():
+                    self._log("a pool process died unnoticed by the pool: restarting it")
+                    self._handle_break(None)
         finally:
             self._shutdown()
         self._complete()

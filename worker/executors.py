@@ -9,6 +9,9 @@ How each loses a process, as `failure_kind(exc)` tells the engine:
 
 * local: a dead child breaks the whole pool (`BrokenProcessPool` on every future in flight:
   `BROKEN`); the pool has no per-task cancel, so a timeout kills every child (`restart`).
+  A child killed while writing its result leaves CPython's pool stuck reading the partial
+  message (its futures never finish): `stalled()` reports a dead child the pool has not
+  noticed within `STALL_S`, and the engine restarts the pool as for a break.
 * Dask: a dead Dask worker's tasks are rescheduled by the scheduler itself, invisibly to us,
   until a task has been on `distributed.scheduler.allowed-failures` dead workers (default 3):
   then its future raises `KilledWorker` (`LOST`: counted as one death of that run only). A
@@ -40,6 +43,7 @@ LOST: FailureKind = "lost"  # this run's process died (more often than the execu
 DASK_SCHEME = "dask://"
 CONNECT_TIMEOUT_S = 10.0  # to the Dask scheduler
 SLOTS_REFRESH_S = 2.0  # how often the cluster's size is asked for
+STALL_S = 2.0  # a dead pool process the pool has not noticed by then: the pool is stuck
 
 
 class ExecutorSpecError(ValueError):
@@ -94,6 +98,9 @@ class Executor(Protocol):
 
     def failure_kind(self, exc: BaseException) -> FailureKind: ...
 
+    def stalled(self) -> bool:
+        """True if the executor lost a process without telling (restart it)."""
+
     def cancel(self, fut: Future[Any]) -> None:
         """Stop one run (only if not `cancel_kills_all`)."""
 
@@ -135,6 +142,7 @@ class LocalExecutor:
     def __init__(self, workers: int | None = None) -> None:
         self._workers = max(1, workers or os.cpu_count() or 1)
         self._pool: ProcessPoolExecutor | None = None
+        self._dead_since: float | None = None  # monotonic time a dead child was first seen
 
     @property
     def slots(self) -> int:
@@ -157,18 +165,36 @@ class LocalExecutor:
     def failure_kind(self, exc: BaseException) -> FailureKind:
         return BROKEN if isinstance(exc, BrokenProcessPool) else None
 
+    def stalled(self) -> bool:
+        pool = self._pool
+        if pool is None or getattr(pool, "_broken", False):  # private but stable attributes
+            return False
+        if not any(p.exitcode is not None for p in list(getattr(pool, "_processes", {}).values())):
+            self._dead_since = None
+            return False
+        now = time.monotonic()
+        if self._dead_since is None:
+            self._dead_since = now
+        return now - self._dead_since > STALL_S
+
     def cancel(self, fut: Future[Any]) -> None:
         raise NotImplementedError("the process pool cannot cancel a running task: restart()")
 
     def close(self) -> None:
         pool, self._pool = self._pool, None
+        self._dead_since = None
         if pool is None:
             return
         # the executor has no per-task cancel: kill its children (private but stable attribute)
+        results = getattr(pool, "_result_queue", None)
         for proc in list(getattr(pool, "_processes", {}).values()):
             with contextlib.suppress(ProcessLookupError, OSError, ValueError):  # already gone
                 proc.kill()
         pool.shutdown(wait=False, cancel_futures=True)
+        # the children are dead: closing our end of the result pipe gives a manager thread
+        # stuck on a partial result EOF, so that it ends (the interpreter's exit joins it)
+        with contextlib.suppress(AttributeError, OSError):
+            results._writer.close()  # type: ignore[union-attr]
 
     def restart(self) -> None:
         self.close()
@@ -223,6 +249,9 @@ class DaskExecutor:
         self._keys[fut] = dask_key
         fut.add_done_callback(lambda f: self._keys.pop(f, None))
         return fut
+
+    def stalled(self) -> bool:
+        return False  # Dask reschedules a lost worker's tasks itself
 
     def failure_kind(self, exc: BaseException) -> FailureKind:
         from distributed.scheduler import KilledWorker

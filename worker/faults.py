@@ -6,8 +6,9 @@
 * `ASCENT_ENABLE_FAULT_METHODS=1` registers poison methods into `worker.methods.METHODS`:
   `fault_raise` (RuntimeError), `fault_segfault` (a read of address 0), `fault_memory`
   (allocates past an address-space limit set in the child -> MemoryError), `fault_hang`
-  (sleeps forever) and `fault_slow` (sleeps `ASCENT_FAULT_SLEEP_S`, default 3 s, then flies
-  open loop).
+  (sleeps forever), `fault_slow` (sleeps `ASCENT_FAULT_SLEEP_S`, default 3 s, then flies
+  open loop) and `fault_partial_result` (a pool child that dies halfway through sending its
+  result: it writes the header of a message on the pool's result pipe, then exits).
 """
 
 import os
@@ -65,12 +66,27 @@ def fault_slow(case: Case, s: MethodSettings) -> FlightResult:
     return run_openloop(case, s)
 
 
+def fault_partial_result(case: Case, s: MethodSettings) -> FlightResult:
+    import struct
+    import sys
+
+    frame = sys._getframe()
+    while frame is not None and frame.f_code.co_name != "_process_worker":
+        frame = frame.f_back
+    if frame is None:
+        raise RuntimeError("fault_partial_result runs only in a process pool child")
+    results = frame.f_locals["result_queue"]  # concurrent.futures.process: the result pipe
+    os.write(results._writer.fileno(), struct.pack("!i", 1 << 20))  # a 1 MB message, begun
+    os._exit(1)
+
+
 FAULT_METHODS = {
     "fault_raise": fault_raise,
     "fault_segfault": fault_segfault,
     "fault_memory": fault_memory,
     "fault_hang": fault_hang,
     "fault_slow": fault_slow,
+    "fault_partial_result": fault_partial_result,
 }
 
 if os.environ.get("ASCENT_ENABLE_FAULT_METHODS") == "1":

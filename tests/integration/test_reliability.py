@@ -136,6 +136,23 @@ def test_r6_paused_worker_result_refused(store):
     assert not (store.data_dir / f"campaigns/{cid}/runs/0_fault_slow_1.mcap").exists()
 
 
+def test_pool_child_dead_halfway_through_its_result(store):
+    """A pool child dies after writing half a result: CPython's pool then waits forever for
+    the rest; the worker notices the dead child (STALL_S), restarts the pool, re-queues the
+    runs, and still exits (its stuck pool thread gets EOF)."""
+    cid = store.create(cases=2, methods=["openloop", "fault_partial_result"], max_attempts=2)
+    p = worker_proc(store, workers=2)
+    _, err = p.communicate(timeout=180)
+    assert p.returncode == 0, err
+    assert "died unnoticed by the pool" in err
+    store.check_invariants(cid)
+    for r in store.runs(cid):
+        if r.method == "openloop":
+            assert r.status == "done", r.failure_reason
+        else:
+            assert r.status == "failed" and r.failure_reason.startswith("worker died 2 times")
+
+
 CLAIMER = textwrap.dedent("""
     import random, sys
     from worker import queue
