@@ -350,16 +350,17 @@ class Worker:
             self._cases[key] = queue.case_json(self.engine, c.campaign_id, c.case_index)
         meta = {"campaign_id": str(c.campaign_id), "case_index": str(c.case_index),
                 "attempt": str(c.attempt)}  # fmt: skip
+        args = (execute_run, c.method, self._cases[key], d.settings.model_dump(mode="json"), meta)
+        run_key = f"run-{c.run_id}-attempt-{c.attempt}"
         try:
-            fut = self.executor.submit(execute_run, c.method, self._cases[key],
-                                       d.settings.model_dump(mode="json"), meta,
-                                       key=f"run-{c.run_id}-attempt-{c.attempt}")  # fmt: skip
+            fut = self.executor.submit(*args, key=run_key)
         except Exception as exc:
             if self.executor.failure_kind(exc) != BROKEN:
                 raise
-            queue.release(self.engine, c, self.owner)
+            # the pool broke before this run started: the runs in flight are charged, this
+            # one goes to the new pool at the same attempt (a release would use up an attempt)
             self._handle_break(None)
-            return
+            fut = self.executor.submit(*args, key=run_key)
         self._inflight[fut] = InFlight(c, time.monotonic(), d.task_timeout_s)
 
     # -- results
