@@ -35,6 +35,7 @@ import uuid
 from collections.abc import Callable
 from concurrent.futures import CancelledError, Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
 from typing import Any, Literal, Protocol
 
 FailureKind = Literal["broken", "lost"] | None
@@ -122,8 +123,24 @@ def die_with_parent() -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
-def _child_init() -> None:
+def _parent_of(pid: int) -> int | None:
+    """Linux: the parent pid of a live (not zombie) process, None if it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return None if fields[0] in ("Z", "X") else int(fields[1])
+
+
+def _child_init(main_pid: int) -> None:
     die_with_parent()
+    # a child forked just before the worker main process (and with it the fork server) died
+    # set its death signal too late to get it: it would linger, holding the pool's pipes.
+    # Its parent must still be the fork server, a live child of the main process.
+    if sys.platform == "linux" and (
+        _parent_of(os.getppid()) != main_pid or _parent_of(main_pid) is None
+    ):
+        os._exit(0)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the main process decides when to stop
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
@@ -151,7 +168,9 @@ class LocalExecutor:
     def _new_pool(self) -> ProcessPoolExecutor:
         ctx = multiprocessing.get_context("forkserver")
         ctx.set_forkserver_preload(["worker.warmup"])
-        return ProcessPoolExecutor(self._workers, mp_context=ctx, initializer=_child_init)
+        return ProcessPoolExecutor(
+            self._workers, mp_context=ctx, initializer=_child_init, initargs=(os.getpid(),)
+        )
 
     def start(self) -> None:
         self._pool = self._new_pool()
