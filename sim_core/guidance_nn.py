@@ -176,6 +176,12 @@ def fly_nn(
         x = states[-1]
         return reason
 
+    def command(entry: dict[str, Any], phase: str, pitch_deg: float, duration_s: float,
+                **logged: Any) -> str:  # fmt: skip
+        """Log this interval's command (guidance history) and fly it."""
+        log.append(entry | {"phase": phase, "pitch_command_deg": pitch_deg} | logged)
+        return fly(pitch_deg, duration_s)
+
     for _ in range(MAX_INTERVALS):
         t = float(x[7])
         f = features(x)
@@ -192,14 +198,7 @@ def fly_nn(
             break
         if phase == "net1":
             pitch, cut = feasible(t, pitch1)
-            entry |= {
-                "phase": "net1",
-                "pitch_command_deg": pitch,
-                "feasibility": cut,
-                "domain": domain,
-            }
-            log.append(entry)
-            end = fly(pitch, dtg)
+            end = command(entry, "net1", pitch, dtg, feasibility=cut, domain=domain)
             if end:
                 break
             continue
@@ -221,43 +220,20 @@ def fly_nn(
             rt, t_rt = held
             v_meco = rt.v_meco_fps
             remaining = rt.duration_s - (t - t_rt)
-            entry |= {
-                "phase": "retarget",
-                "pitch_command_deg": rt.pitch_rad / C.DEG,
-                "meco_velocity_command_fps": v_meco,
-                "retarget_burn_s": remaining,
-                "predicted_altitude_gd_ft": rt.altitude_ft,
-            }
-            log.append(entry)
-            if remaining <= RETARGET_FINAL_S:
-                end = fly(rt.pitch_rad / C.DEG, math.inf)
-                break
-            end = fly(rt.pitch_rad / C.DEG, dtg)
-            if end:
+            last = remaining <= RETARGET_FINAL_S  # the final re-target is flown to MECO
+            end = command(entry, "retarget", rt.pitch_rad / C.DEG, math.inf if last else dtg,
+                          meco_velocity_command_fps=v_meco, retarget_burn_s=remaining,
+                          predicted_altitude_gd_ft=rt.altitude_ft)  # fmt: skip
+            if last or end:
                 break
             continue
         v_meco = v_close
-        if tgo <= dtg:
-            pitch, cut = feasible(t, final_pitch)
-            entry |= {
-                "phase": "closing",
-                "pitch_command_deg": pitch,
-                "feasibility": cut,
-                "meco_velocity_command_fps": v_meco,
-            }
-            log.append(entry)
-            end = fly(pitch, math.inf)
-            break
-        pitch, cut = feasible(t, pitch2)
-        entry |= {
-            "phase": "net2",
-            "pitch_command_deg": pitch,
-            "feasibility": cut,
-            "meco_velocity_command_fps": v_meco,
-        }
-        log.append(entry)
-        end = fly(pitch, dtg)
-        if end:
+        closing = tgo <= dtg  # the closing net's final pitch, flown to MECO
+        pitch, cut = feasible(t, final_pitch if closing else pitch2)
+        end = command(entry, "closing" if closing else "net2", pitch,
+                      math.inf if closing else dtg, feasibility=cut,
+                      meco_velocity_command_fps=v_meco)  # fmt: skip
+        if closing or end:
             break
     else:
         end = "time_limit"
