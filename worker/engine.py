@@ -73,17 +73,23 @@ def _finite_or_none(v: Any) -> Any:
     return v
 
 
+def campaign_for_key(engine: Engine, idempotency_key: str) -> Any:
+    """(id, status) of the campaign a submit with this idempotency key created, or None."""
+    with engine.begin() as conn:
+        return conn.execute(
+            sa.select(Campaign.id, Campaign.status)
+            .where(Campaign.idempotency_key == idempotency_key)
+        ).first()  # fmt: skip
+
+
 def create_campaign(engine: Engine, d: CampaignDefinition,
                     idempotency_key: str | None = None) -> int:  # fmt: skip
     """Store a campaign, its cases and its queued runs; returns the campaign id. With an
     idempotency key already used, the existing campaign's id is returned instead."""
     if idempotency_key is not None:
-        with engine.begin() as conn:
-            found = conn.execute(
-                sa.select(Campaign.id).where(Campaign.idempotency_key == idempotency_key)
-            ).scalar_one_or_none()
+        found = campaign_for_key(engine, idempotency_key)
         if found is not None:
-            return int(found)
+            return int(found.id)
     d = resolve_settings(d)
     cases = sampled_cases(d)
     now = utcnow()

@@ -25,7 +25,7 @@ from worker import queue
 from worker.campaign import PRESETS, CampaignDefinition, make_definition
 from worker.config import Settings
 from worker.db import Campaign, Run, RunStatus, utcnow
-from worker.engine import create_campaign
+from worker.engine import campaign_for_key, create_campaign
 from worker.progress import eta_s, finished, method_counts
 from worker.stats import THESIS_FIGURES, method_stats
 
@@ -131,11 +131,7 @@ def submit_campaign(
     """Queue a campaign: the fields given over the preset (default: thesis). With an
     `Idempotency-Key` already used, the campaign it created is returned (200)."""
     if idempotency_key is not None:
-        with eng.begin() as conn:
-            found = conn.execute(
-                sa.select(Campaign.id, Campaign.status)
-                .where(Campaign.idempotency_key == idempotency_key)
-            ).first()  # fmt: skip
+        found = campaign_for_key(eng, idempotency_key)
         if found is not None:
             response.status_code = 200
             return CampaignCreated(id=found.id, status=found.status, links=links(found.id))
