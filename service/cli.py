@@ -6,6 +6,7 @@ option) end with one line on stderr naming the field and exit code 2, never a tr
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,7 +22,7 @@ from sim_core.aero import AeroTableError, AeroTables, load_tables
 from sim_core.case import Case
 from sim_core.results import FlightResult
 
-METHODS = ("openloop", "optimize", "pc", "pc-optimal", "nn", "nn-thesis")
+METHODS = ("openloop", "optimize", "pc", "pc-optimal", "nn", "nn-thesis", "peg", "peg-delayed")
 
 THESIS_NOMINAL = {  # thesis 4.1.1, the POST2/NPSOL optimum
     "injected_weight_lb": 50435.0,
@@ -77,6 +78,8 @@ def _fly(args: argparse.Namespace) -> tuple[FlightResult, dict[str, object]]:
         return _guided(case, aero, args)
     if args.method in ("nn", "nn-thesis"):
         return _nn(case, aero, args)
+    if args.method in ("peg", "peg-delayed"):
+        return _peg(case, aero, args)
     from sim_core.openloop import fly_openloop
 
     try:
@@ -124,6 +127,29 @@ def _nn(
     return r, {"guidance_intervals": len(phases),
                "phases": {p: phases.count(p) for p in dict.fromkeys(phases)},
                "model_sha256": model.content_sha256}  # fmt: skip
+
+
+def _peg(
+    case: Case, aero: AeroTables | None, args: argparse.Namespace
+) -> tuple[FlightResult, dict[str, object]]:
+    from sim_core.guidance_peg import GuidanceFailed, PegOptions, fly_peg
+
+    q = args.peg_delay_dynamic_pressure_psf
+    if not (math.isfinite(q) and 0.0 < q <= 1000.0):
+        raise UserError("--peg-delay-dynamic-pressure-psf: must be within 0..1000 psf (above 0)")
+    options = PegOptions(delayed=args.method == "peg-delayed", delay_dynamic_pressure_psf=q)
+    try:
+        r = fly_peg(case, args.step_s, aero, options)
+    except GuidanceFailed as exc:
+        raise UserError(f"guidance failed: {exc.reason}") from None
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    g = r.details.get("guidance", [])
+    phases = [e.get("phase") for e in g] if isinstance(g, list) else []
+    held = sum(1 for e in g if e.get("note")) if isinstance(g, list) else 0
+    return r, {"guidance_intervals": len(phases),
+               "phases": {p: phases.count(p) for p in dict.fromkeys(phases)},
+               "held_cycles": held}  # fmt: skip
 
 
 def _optimize(
@@ -238,6 +264,10 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--model", metavar="MODEL.json",
                      help="with --method nn / nn-thesis: the model file of `ascent nn train` "
                      "(default: the shipped model)")  # fmt: skip
+    fly.add_argument("--peg-delay-dynamic-pressure-psf", type=float, default=25.0,
+                     metavar="Q", help="with --method peg-delayed: fly the nominal alpha table "
+                     "until the dynamic pressure falls below Q [psf], then PEG (default: "
+                     "%(default)s)")  # fmt: skip
     fly.add_argument("--mcap", metavar="FILE.mcap", help="write the time histories as MCAP")
     fly.add_argument("--plot", metavar="FILE.png", help="write a plot of the time histories")
     fly.set_defaults(func=cmd_fly)

@@ -34,6 +34,11 @@ class MethodSettings(BaseModel):
     nn_model_path: str | None = Field(
         None, description="nn / nn-thesis model file (`ascent nn train`); default: the shipped one"
     )
+    peg_delay_dynamic_pressure_psf: float = Field(
+        25.0, gt=0.0, le=1000.0,
+        description="peg-delayed: the alpha table is flown until the dynamic pressure falls "
+        "below this, then PEG",
+    )  # fmt: skip
 
 
 class RunFailed(Exception):
@@ -132,6 +137,28 @@ def run_nn_thesis(case: Case, s: MethodSettings) -> FlightResult:
     return _nn(case, s, thesis=True)
 
 
+def _peg(case: Case, s: MethodSettings, delayed: bool) -> FlightResult:
+    from sim_core.guidance_peg import GuidanceFailed, PegOptions, fly_peg
+
+    options = PegOptions(
+        delayed=delayed, delay_dynamic_pressure_psf=s.peg_delay_dynamic_pressure_psf
+    )
+    try:
+        return fly_peg(case, s.step_s, None, options)
+    except GuidanceFailed as exc:
+        raise RunFailed(f"PEG: {exc.reason}") from exc
+
+
+def run_peg(case: Case, s: MethodSettings) -> FlightResult:
+    """Powered Explicit Guidance from staging, the body along the thrust (guidance_peg)."""
+    return _peg(case, s, delayed=False)
+
+
+def run_peg_delayed(case: Case, s: MethodSettings) -> FlightResult:
+    """The nominal alpha table until q < peg_delay_dynamic_pressure_psf, then PEG."""
+    return _peg(case, s, delayed=True)
+
+
 METHODS: dict[str, Callable[[Case, MethodSettings], FlightResult]] = {
     "openloop": run_openloop,
     "optimize": run_optimize,
@@ -139,6 +166,8 @@ METHODS: dict[str, Callable[[Case, MethodSettings], FlightResult]] = {
     "pc-optimal": run_pc_optimal,
     "nn": run_nn,
     "nn-thesis": run_nn_thesis,
+    "peg": run_peg,
+    "peg-delayed": run_peg_delayed,
 }
 
 
