@@ -352,7 +352,7 @@ def add_campaign_commands(subparsers: Any) -> None:
     )
     run.add_argument("--preset", choices=("thesis",),
                      help="thesis: 500 cases; optimize, pc, pc-optimal, openloop, nn, "
-                     "nn-thesis")  # fmt: skip
+                     "nn-thesis, peg-delayed")  # fmt: skip
     run.add_argument("--cases", type=int, help="number of dispersed cases")
     run.add_argument("--seed", type=int, help="random seed (the draws depend on it and the index)")
     run.add_argument("--methods", metavar="M1,M2", help="comma-separated methods")

@@ -57,11 +57,12 @@ class CampaignDefinition(BaseModel):
 PRESETS: dict[str, dict[str, object]] = {
     # thesis chapter 5: 500 cases, Table 5.1 dispersions, every method; openloop flies the
     # nominal optimum's table (thesis fig. 5.1); nn and nn-thesis fly the shipped model
-    # (sim_core/data/nn_model_default.json) unless settings.nn_model_path says otherwise
+    # (sim_core/data/nn_model_default.json) unless settings.nn_model_path says otherwise;
+    # peg-delayed (not in the thesis) is the industry baseline, 100% in the box (README)
     "thesis": {
         "name": "thesis",
         "cases": THESIS_CASES,
-        "methods": ["optimize", "pc", "pc-optimal", "openloop", "nn", "nn-thesis"],
+        "methods": ["optimize", "pc", "pc-optimal", "openloop", "nn", "nn-thesis", "peg-delayed"],
     },  # fmt: skip
 }
 

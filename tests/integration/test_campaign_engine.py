@@ -79,7 +79,8 @@ def test_case_limit_from_settings(monkeypatch):
 def test_thesis_preset():
     d = make_definition("thesis")
     assert d.cases == 500 and d.max_attempts == 3
-    assert d.methods == ["optimize", "pc", "pc-optimal", "openloop", "nn", "nn-thesis"]
+    assert d.methods == ["optimize", "pc", "pc-optimal", "openloop", "nn", "nn-thesis",
+                         "peg-delayed"]  # fmt: skip
 
 
 def test_r4_poison_cases_fail_with_reason_others_finish(store):
