@@ -61,7 +61,10 @@ def main() -> None:
                                  abs(s.apogee_altitude_nmi - APOGEE_MID_NMI),
                                  time.process_time() - c))  # fmt: skip
                 box = "in " if s.in_target_box else "OUT"
-                line.append(f"{m} {box} {w_opt - s.injected_weight_lb:7.1f} lb {wall:5.2f} s")
+                e = extra[m][-1]
+                gap = w_opt - s.injected_weight_lb
+                line.append(f"{m} {box} {gap:7.1f} lb ({e[0]:.1f} ft/s) dp {e[1]:.4f} "
+                            f"da {e[2]:.4f} nmi cpu {e[3]:.3f} wall {wall:.2f} s")  # fmt: skip
             except RunFailed as exc:
                 res[m].append((False, np.nan, time.perf_counter() - t, np.nan))
                 extra[m].append((np.nan, np.nan, np.nan, time.process_time() - c))
