@@ -89,7 +89,8 @@ def _fly(args: argparse.Namespace) -> tuple[FlightResult, dict[str, object]]:
 def _guided(
     case: Case, aero: AeroTables | None, args: argparse.Namespace
 ) -> tuple[FlightResult, dict[str, object]]:
-    from sim_core.guidance_pc import GuidanceFailed, fly_pc, fly_pc_optimal
+    from sim_core.guidance_pc import GuidanceFailed, fly_pc
+    from sim_core.guidance_pc_optimal import fly_pc_optimal
 
     fly = fly_pc if args.method == "pc" else fly_pc_optimal
     print("flying with guidance (the first run builds and compiles the inner loop: a few "

@@ -89,7 +89,8 @@ def run_pc(case: Case, s: MethodSettings) -> FlightResult:
 
 def run_pc_optimal(case: Case, s: MethodSettings) -> FlightResult:
     """Predictor-corrector whose inner loop maximizes injected weight; RunFailed on failure."""
-    from sim_core.guidance_pc import GuidanceFailed, fly_pc_optimal
+    from sim_core.guidance_pc import GuidanceFailed
+    from sim_core.guidance_pc_optimal import fly_pc_optimal
 
     try:
         return fly_pc_optimal(case, s.step_s)
