@@ -45,8 +45,10 @@ third event not reached (energy after segment 2 already above the target orbit's
 c2 guess; all mass burned -> shorter t3 guess; hyperbolic orbit -> lower pitch guesses;
 altitude floor (INNER_ALTITUDE_FLOOR_FT) or a pitch control stuck on its upper bound -> raise
 the upper pitch bound; a NaN prediction -> pitch guesses reset to the nominal solution's; a
-pitch on its lower bound -> widen it; no convergence otherwise -> restart from the nominal
-pitches. The guess is checked before each solve, the bounds after a failed one. A guidance
+pitch on its lower bound -> widen it; targets met on the descending branch (MECO flight path
+angle negative: the vehicle peaked above the target altitude; the two branches lie a few
+degrees of c3 apart and a far-off first guess can land on either) -> higher c3 guess; no
+convergence otherwise -> restart from the nominal pitches. The guess is checked before each solve, the bounds after a failed one. A guidance
 interval without a solution holds the previous solution (shifted); MAX_FAILED_INTERVALS in a
 row raise GuidanceFailed.
 
@@ -115,6 +117,7 @@ PITCH_BOUND_DEG = 15.0  # +- about the warm start
 PITCH_LIMITS_DEG = (-60.0, 80.0)  # absolute pitch limits of the inner loop
 PITCH_BOUND_RAISE_DEG = 15.0  # altitude-floor recovery: raise the upper pitch bound
 HYPERBOLIC_PITCH_DROP_DEG = 5.0  # hyperbolic-orbit recovery: lower the pitch guesses
+DESCENDING_C3_RAISE_DEG = 5.0  # descending-branch recovery: raise the last pitch guess
 C2_SHORTEN_FACTOR = 0.5  # third-event (and mass) recovery: shorter c2 (t3) guess
 T3_MIN_S = 1.0  # shortest last segment
 TIME_MAX_S = 600.0  # longest segment
@@ -360,6 +363,24 @@ def _accept(ev: Evaluation) -> str:
     return ""
 
 
+def _descending(ev: Evaluation) -> bool:
+    """The targets met on the descending branch: with the apsides and altitude fixed the MECO
+    flight path angle is +-gamma (module docstring); negative, the vehicle climbed above the
+    target altitude and dives back to it. IPOPT's feasibility fallback ignores the angle too,
+    so only a guess on the other side of the fold between the branches helps."""
+    return ev.energy_end < 0.0 and ev.g[3] < C.TARGET_FLIGHT_PATH_I_DEG[0]
+
+
+def _toward_ascending(z: np.ndarray, bounds: Bounds) -> np.ndarray:
+    """Descending-branch recovery: the last segment's pitch guess c3 raised (less dive), its
+    upper bound with it."""
+    z_new = z.copy()
+    z_new[2] = min(z[2] + DESCENDING_C3_RAISE_DEG * C.DEG, PITCH_LIMITS_DEG[1] * C.DEG)
+    bounds.hi[2] = max(bounds.hi[2], min(z_new[2] + PITCH_BOUND_DEG * C.DEG,
+                                         PITCH_LIMITS_DEG[1] * C.DEG))  # fmt: skip
+    return z_new
+
+
 def _guess_check(il: InnerLoop, x: np.ndarray, theta0: float, dtg: float, z: np.ndarray,
                  bounds: Bounds, nominal_z: np.ndarray) -> tuple[str, np.ndarray]:  # fmt: skip
     """Recovery checks on the prediction of a guess (thesis fig. 4.6) -> (recovery or '', the
@@ -417,6 +438,10 @@ def solve_interval(x: np.ndarray, theta0_rad: float, dtg_s: float, z_warm: np.nd
         iterations += its
         if ok and not _accept(ev):
             return _solution(ev, z, dtg_s, iterations, "newton", recoveries)
+        if ok and _descending(ev):
+            z_guess = _toward_ascending(z_guess, bounds)
+            recoveries.append(f"{_accept(ev)}: descending branch -> higher c3 guess")
+            continue
         ok, z_i, its, status = _ipopt(il, il.feasibility, x, theta0_rad, dtg_s, z_guess, bounds)
         iterations += its
         ev_i = il.eval(x, theta0_rad, dtg_s, z_i)

@@ -1,6 +1,7 @@
 """Predictor-corrector guidance (thesis 4.2): targets, recovery checks, nominal-only inner loop."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ THREE_SIGMA = Case(
     velocity_r_fps=5625.0,
     flight_path_r_deg=3.75,
 )
+DATA = Path(__file__).resolve().parents[2] / "data"
 DENSITY_FACTOR = 1.6
 EAST_WIND_FPS = 150.0
 
@@ -74,6 +76,19 @@ def test_three_sigma_case_in_box_or_clear_failure():
 
 def test_dispersed_case_reaches_target(dispersed):
     assert dispersed.summary.in_target_box
+
+
+def test_descending_branch_case_flies_into_box():
+    """bench_guidance case 35 (seed 1: slow, shallow, 25% low lift): from the first interval
+    Newton met the targets on the descending branch (MECO flight path angle -0.4 deg) and every
+    retry restarted from the same guess, so pc gave up at t = 10 s. The descending-branch
+    recovery (higher c3 guess) now puts it on the ascending branch, into the eq. 4.9 box."""
+    case = Case.model_validate_json((DATA / "pc_case35_descending_branch.json").read_text())
+    r = guidance_pc.fly_pc(case)
+    assert r.summary.in_target_box
+    first = r.details["guidance"][0]
+    assert first["method"] == "newton"
+    assert any("descending branch" in rec for rec in first["recoveries"])
 
 
 def test_recovery_third_event_logged():
