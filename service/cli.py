@@ -236,8 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --method optimize: also solve the free-control optimum and "
                      "report the cost of the 10-node table (parameterization gap)")  # fmt: skip
     fly.add_argument("--model", metavar="MODEL.json",
-                     help="with --method nn / nn-thesis: the model file of `ascent nn train` "
-                     "(default: the shipped model)")  # fmt: skip
+                     help="with --method nn / nn-thesis: a shipped model's name (default, "
+                     "thesis-1sigma: the thesis' 1-sigma training domain) or a model file of "
+                     "`ascent nn train` (default: default)")  # fmt: skip
     fly.add_argument("--mcap", metavar="FILE.mcap", help="write the time histories as MCAP")
     fly.add_argument("--plot", metavar="FILE.png", help="write a plot of the time histories")
     fly.set_defaults(func=cmd_fly)

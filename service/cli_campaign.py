@@ -18,6 +18,8 @@ from pydantic import ValidationError
 
 from service.cli_types import positive_int
 
+PRESET_NAMES = ("thesis", "stress")  # worker.campaign.PRESETS (not imported for a quick --help)
+
 
 def _user_error(msg: str) -> Exception:
     from service.errors import UserError
@@ -97,7 +99,7 @@ TABLE_COLUMNS = (  # (header, MethodStats field, format)
     ("W mean", "injected_weight_mean_lb", "9.1f"), ("W std", "injected_weight_std_lb", "7.1f"),
     ("W min", "injected_weight_min_lb", "9.1f"), ("W max", "injected_weight_max_lb", "9.1f"),
     ("gap opt", "paired_gap_mean_lb", "8.1f"), ("dV loss", "paired_dv_loss_mean_fps", "7.1f"),
-    ("s/run", "wall_time_mean_s", "7.3f"),
+    ("s/run", "wall_time_mean_s", "7.3f"), ("to pc", "domain_guard_handovers", "5d"),
 )  # fmt: skip
 
 
@@ -123,7 +125,8 @@ def campaign_table(engine: Any, campaign_id: int) -> str:
         lines.append(f"{st.method:>10s} {cells}  {THESIS_FIGURES.get(st.method, '')}")
     lines.append("W: injected weight [lb] of done runs; gap opt / dV loss: mean paired "
                  "shortfall against optimize on the same case [lb] / [ft/s]; s/run: wall time "
-                 "per run")  # fmt: skip
+                 "per run; to pc: runs the NN's domain guard handed to the "
+                 "predictor-corrector")  # fmt: skip
     return "\n".join(lines)
 
 
@@ -350,9 +353,11 @@ def add_campaign_commands(subparsers: Any) -> None:
         description="Create a campaign (cases x methods) and run it in this process; "
         "progress on stderr, a per-method table at the end.",
     )
-    run.add_argument("--preset", choices=("thesis",),
+    run.add_argument("--preset", choices=PRESET_NAMES,
                      help="thesis: 500 cases; optimize, pc, pc-optimal, openloop, nn, "
-                     "nn-thesis")  # fmt: skip
+                     "nn-thesis. stress: 256 cases at 4 sigma (the 128 corners of the Table 5.1 "
+                     "variables, then random draws inside them), dispersed atmosphere; "
+                     "optimize, pc, pc-optimal, nn")  # fmt: skip
     run.add_argument("--cases", type=int, help="number of dispersed cases")
     run.add_argument("--seed", type=int, help="random seed (the draws depend on it and the index)")
     run.add_argument("--methods", metavar="M1,M2", help="comma-separated methods")

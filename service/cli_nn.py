@@ -26,12 +26,13 @@ def _user_error(msg: str) -> Exception:
 
 
 def load_model_or_error(path: str | None) -> Any:
-    """The model file at `path` (default: the shipped model), or a UserError naming it."""
-    from sim_core.guidance_nn import DEFAULT_MODEL_PATH
+    """The model of a shipped model's name or a file (default: the shipped default model),
+    or a UserError naming it."""
+    from sim_core.guidance_nn import model_path
     from sim_core.nn_model import ModelError, load_model
 
     try:
-        return load_model(path or DEFAULT_MODEL_PATH)
+        return load_model(model_path(path))
     except ModelError as exc:
         raise _user_error(f"--model: {exc}") from None
 

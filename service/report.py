@@ -35,7 +35,8 @@ def _table(stats: list[MethodStats]) -> str:
     keys = ["method", "runs", "done", "failed", "timeout", "success_pct", "in_box_pct",
             "injected_weight_mean_lb", "injected_weight_std_lb", "injected_weight_min_lb",
             "injected_weight_max_lb", "paired_gap_mean_lb", "paired_dv_loss_mean_fps",
-            "perigee_error_max_nmi", "apogee_error_max_nmi", "wall_time_mean_s"]  # fmt: skip
+            "perigee_error_max_nmi", "apogee_error_max_nmi", "wall_time_mean_s",
+            "domain_guard_handovers"]  # fmt: skip
     head = "".join(f"<th>{k}</th>" for k in [*keys, "thesis"])
     body = ""
     for s in stats:

@@ -15,6 +15,12 @@ Streams (numpy SeedSequence):
   cases (scipy.stats.qmc.LatinHypercube, scrambled), row k used for case k. Its layout may
   change with the scipy version; the per-case streams only depend on numpy's SeedSequence and
   PCG64, which numpy keeps stable.
+
+Corner sampling (`sampling="corners"`, the tails): cases 0 .. 2^7 - 1 are the corners of the
+box mean +- corner_sigma * sigma of the seven VARIABLES (bit i of k set: variable i at the
+upper side, bit 0 the altitude; a fixed variable stays at its mean), so they do not depend on
+the seed; cases from 2^7 on are drawn uniformly inside that box from stream (k, 0). The
+atmosphere is dispersed as in the other modes, from stream (k, 1).
 """
 
 from dataclasses import dataclass
@@ -44,6 +50,7 @@ __all__ = [
     "survey_cases",
 ]
 
+N_CORNERS = 2**7  # corners of the seven VARIABLES (sampling="corners")
 U_EPS = 2.0**-54  # keeps a uniform draw inside (0, 1) for the inverse normal CDF (+-8.2 sigma)
 STREAM_VARIABLES = 0  # spawn_key (k, 0): scalar variables of case k
 STREAM_ATMOSPHERE = 1  # spawn_key (k, 1): atmosphere of case k
@@ -95,7 +102,8 @@ class Dispersions(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    sampling: Literal["random", "lhs"] = "random"
+    sampling: Literal["random", "lhs", "corners"] = "random"
+    corner_sigma: float = Field(4.0, gt=0.0, le=8.0, description="corners: box half-width [sigma]")
     altitude_gd_ft: Distribution = Distribution(mean=C.ALTITUDE_GD_INITIAL_FT, sigma=10_000.0)
     velocity_r_fps: Distribution = Distribution(mean=C.VELOCITY_R_INITIAL_FPS, sigma=125.0)
     flight_path_r_deg: Distribution = Distribution(mean=C.FLIGHT_PATH_R_INITIAL_DEG, sigma=1.25)
@@ -190,6 +198,22 @@ def _uniforms(d: Dispersions, seed: int, index: int, n_cases: int) -> np.ndarray
     return np.random.default_rng(ss).random(len(VARIABLES))
 
 
+def _corner_draws(d: Dispersions, seed: int, index: int) -> dict[str, float]:
+    """Case `index` of corner sampling (module docstring): a corner of the corner_sigma box,
+    or from index N_CORNERS on a uniform draw inside it."""
+    if index < N_CORNERS:
+        side = np.array([1.0 if index >> i & 1 else -1.0 for i in range(len(VARIABLES))])
+    else:
+        ss = np.random.SeedSequence(seed, spawn_key=(index, STREAM_VARIABLES))
+        side = 2.0 * np.random.default_rng(ss).random(len(VARIABLES)) - 1.0
+    out = {}
+    for name, si in zip(VARIABLES, side, strict=True):
+        v = getattr(d, name)
+        out[name] = float(v.mean) if v.kind == "fixed" else float(
+            v.mean + si * d.corner_sigma * v.sigma)  # fmt: skip
+    return out
+
+
 def sample_case(d: Dispersions, seed: int, index: int, n_cases: int) -> SampledCase:
     """Case `index` (0 <= index < n_cases) of the campaign (d, seed): see the module docstring
     for the streams. The rest of the Case (latitude, longitude, azimuth, weight) is nominal.
@@ -204,8 +228,13 @@ def sample_case(d: Dispersions, seed: int, index: int, n_cases: int) -> SampledC
     if not 0 <= index < n_cases:
         raise ValueError(f"index must be in [0, n_cases = {n_cases}), got {index}")
     seed, index, n_cases = int(seed), int(index), int(n_cases)
-    u = _uniforms(d, seed, index, n_cases)
-    draws = {name: getattr(d, name).ppf(float(ui)) for name, ui in zip(VARIABLES, u, strict=True)}
+    if d.sampling == "corners":
+        draws = _corner_draws(d, seed, index)
+    else:
+        u = _uniforms(d, seed, index, n_cases)
+        draws = {
+            name: getattr(d, name).ppf(float(ui)) for name, ui in zip(VARIABLES, u, strict=True)
+        }
     table = None
     if d.atmosphere.enabled:
         ss = np.random.SeedSequence(seed, spawn_key=(index, STREAM_ATMOSPHERE))

@@ -41,6 +41,8 @@ details["guidance"]: one entry per interval: time_s, phase ("net1", "net2", "clo
 "retarget", "pc"; after "pc", guidance_pc's entries), pitch_command_deg,
 predicted_time_to_go_s, meco_velocity_command_fps, feasibility (True if the command was
 replaced), domain (net 1's tube distance), retarget_burn_s (burn time left).
+details["domain_guard_handover_time_s"] (HANDOVER_KEY): when the domain guard handed the flight
+to the predictor-corrector, absent if it never did; a failure after a hand-over says so.
 """
 
 import math
@@ -65,9 +67,26 @@ from sim_core.nn_training_set import GUIDANCE_INTERVAL_S, SWITCH_TIME_TO_GO_S
 from sim_core.orbit import apsides_expr
 
 DEFAULT_MODEL_PATH = Path(__file__).parent / "data" / "nn_model_default.json"
+# the shipped models by name (README: their training commands): "default", trained on the
+# Table 5.1 initial-state sigmas x 2 (wide enough for the stress preset), and the thesis' own
+# training domain (sigmas x 1), kept for nn-thesis comparisons
+MODELS = {
+    "default": DEFAULT_MODEL_PATH,
+    "thesis-1sigma": Path(__file__).parent / "data" / "nn_thesis_1sigma.json",
+}
+
+
+def model_path(name_or_path: str | Path | None) -> Path:
+    """A shipped model's file by its MODELS name, else the path itself (None: the default)."""
+    if name_or_path is None:
+        return DEFAULT_MODEL_PATH
+    return MODELS.get(str(name_or_path), Path(name_or_path))
 FEASIBILITY_BOUND_DEG = 10.0
 DOMAIN_LIMIT = 2.0  # tube widths outside net 1's training tube beyond which it is not trusted
 MAX_INTERVALS = 1000
+# a domain-guard hand-over: details[HANDOVER_KEY] is its time [s]; a failure after it says so
+HANDOVER_KEY = "domain_guard_handover_time_s"
+HANDOVER_NOTE = "after the domain guard handed over to pc"
 RETARGET_MIN_S = 0.1  # shortest burn time of a closing re-target
 RETARGET_FINAL_S = 3.0  # with less burn time left, the last re-target is flown to MECO
 
@@ -147,6 +166,7 @@ def fly_nn(
     v_meco = math.inf
     phase = "net1"
     held: tuple[Retarget, float] | None = None  # the last closing re-target and its time [s]
+    handover_s: float | None = None  # when the domain guard handed the flight to pc [s]
     end = ""
 
     def feasible(t: float, pitch_deg: float) -> tuple[float, bool]:
@@ -194,7 +214,11 @@ def fly_nn(
             pitch, _ = feasible(t, math.inf)  # the thesis' fallback: the nominal pitch fit
             entry |= {"phase": "pc", "domain": domain, "pitch_command_deg": pitch}
             log.append(entry)
-            end = _pc_from_here(x, pitch * C.DEG, p_true, step_s, aero, segments, log)
+            handover_s = t
+            try:
+                end = _pc_from_here(x, pitch * C.DEG, p_true, step_s, aero, segments, log)
+            except GuidanceFailed as exc:
+                raise GuidanceFailed(f"{HANDOVER_NOTE} at t = {t:.1f} s: {exc.reason}") from exc
             break
         if phase == "net1":
             pitch, cut = feasible(t, pitch1)
@@ -238,8 +262,12 @@ def fly_nn(
     else:
         end = "time_limit"
     if end != "meco":
-        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
-    return guidance_pc.segments_result(method, segments, end, p_true, aero, log, step_s, t_start)
+        where = "" if handover_s is None else f" ({HANDOVER_NOTE} at t = {handover_s:.1f} s)"
+        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s{where}")
+    r = guidance_pc.segments_result(method, segments, end, p_true, aero, log, step_s, t_start)
+    if handover_s is None:
+        return r
+    return r.model_copy(update={"details": r.details | {HANDOVER_KEY: handover_s}})
 
 
 @dataclass(frozen=True)

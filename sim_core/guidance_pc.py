@@ -48,9 +48,9 @@ the upper pitch bound; a NaN prediction -> pitch guesses reset to the nominal so
 pitch on its lower bound -> widen it; targets met on the descending branch (MECO flight path
 angle negative: the vehicle peaked above the target altitude; the two branches lie a few
 degrees of c3 apart and a far-off first guess can land on either) -> higher c3 guess; no
-convergence otherwise -> restart from the nominal pitches. The guess is checked before each solve, the bounds after a failed one. A guidance
-interval without a solution holds the previous solution (shifted); MAX_FAILED_INTERVALS in a
-row raise GuidanceFailed.
+convergence otherwise -> restart from the nominal pitches. The guess is checked before each
+solve, the bounds after a failed one. A guidance interval without a solution holds the
+previous solution (shifted); MAX_FAILED_INTERVALS in a row raise GuidanceFailed.
 
 Closing (thesis: "until a user-defined time-to-go minimum"): once the predicted time-to-go
 falls below MIN_TIME_TO_GO_S the outer loop flies the last solution's remaining sequence,

@@ -14,6 +14,8 @@ from worker.config import Settings
 from worker.methods import METHODS, MethodSettings
 
 THESIS_CASES = 500  # thesis 5.1: 500 dispersed cases
+STRESS_SIGMA = 4.0
+STRESS_CASES = 256  # the 2^7 corners at 4 sigma, then as many uniform draws inside that box
 
 
 class CampaignDefinition(BaseModel):
@@ -63,6 +65,16 @@ PRESETS: dict[str, dict[str, object]] = {
         "cases": THESIS_CASES,
         "methods": ["optimize", "pc", "pc-optimal", "openloop", "nn", "nn-thesis"],
     },  # fmt: skip
+    # the tails: the Table 5.1 variables at +-4 sigma, every corner (cases 0-127, bit i of the
+    # case index: variable i high), then uniform draws inside the 4-sigma box (cases 128-255),
+    # each with a dispersed atmosphere (sim_core.dispersions, sampling="corners"); case k's
+    # draws depend on (seed, k) only. Fewer cases: the first corners only.
+    "stress": {
+        "name": "stress",
+        "cases": STRESS_CASES,
+        "methods": ["optimize", "pc", "pc-optimal", "nn"],
+        "dispersions": Dispersions(sampling="corners", corner_sigma=STRESS_SIGMA),
+    },
 }
 
 

@@ -32,7 +32,9 @@ class MethodSettings(BaseModel):
     )
     meco_velocity_fps: float | None = Field(None, ge=20000.0, le=30000.0)
     nn_model_path: str | None = Field(
-        None, description="nn / nn-thesis model file (`ascent nn train`); default: the shipped one"
+        None,
+        description="nn / nn-thesis model: a shipped model's name (default, thesis-1sigma) or a "
+        "file of `ascent nn train`; default: the shipped default",
     )
 
 
@@ -99,16 +101,16 @@ def run_pc_optimal(case: Case, s: MethodSettings) -> FlightResult:
 
 def _nn(case: Case, s: MethodSettings, thesis: bool) -> FlightResult:
     from sim_core.guidance_nn import (
-        DEFAULT_MODEL_PATH,  # fmt: skip
         THESIS,
         GuidanceFailed,
         NNOptions,
         cached_model,
         fly_nn,
+        model_path,
     )
     from sim_core.nn_model import ModelError
 
-    path = s.nn_model_path or str(DEFAULT_MODEL_PATH)
+    path = str(model_path(s.nn_model_path))
     try:
         model = cached_model(path)
     except ModelError as exc:

@@ -3,7 +3,9 @@
 One function serves the CLI table, the HTML report and the service's /stats: success and
 inside-box shares, injected-weight statistics, the paired gap to the case's optimum (same case
 index, method `optimize`) in weight and in equivalent delta-v (Isp g0 ln(W_opt / W)), apsides
-errors from the middle of the eq. 4.9 ranges, and wall time per run.
+errors from the middle of the eq. 4.9 ranges, wall time per run, and how many runs the NN's
+domain guard handed to the predictor-corrector (done runs: details key HANDOVER_KEY; failed
+runs: their reason), so a user sees how often the NN really flew.
 """
 
 import math
@@ -14,6 +16,7 @@ import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
 from sim_core import constants as C
+from sim_core.guidance_nn import HANDOVER_KEY, HANDOVER_NOTE
 from worker.db import Run
 
 THESIS_FIGURES = {  # thesis chapter 5 (500 dispersed cases), for side-by-side tables
@@ -50,6 +53,7 @@ class MethodStats:
     perigee_error_max_nmi: float
     apogee_error_max_nmi: float
     wall_time_mean_s: float
+    domain_guard_handovers: int
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -59,11 +63,19 @@ def _f(x: float) -> float:
     return float(x) if math.isfinite(x) else float("nan")
 
 
+def _handed_over(r: sa.Row) -> bool:
+    """Did the NN's domain guard hand this run to the predictor-corrector?"""
+    if r.status == "done":
+        return r.handover_s is not None
+    return HANDOVER_NOTE in (r.failure_reason or "")
+
+
 def method_stats(engine: Engine, campaign_id: int) -> list[MethodStats]:
     """The figures of every method of a campaign, in method-name order."""
     cols = (Run.method, Run.case_index, Run.status, Run.injected_weight_lb, Run.in_target_box,
             Run.propellant_fraction, Run.perigee_altitude_nmi, Run.apogee_altitude_nmi,
-            Run.wall_time_s)  # fmt: skip
+            Run.wall_time_s, Run.failure_reason,
+            Run.details[HANDOVER_KEY].as_float().label("handover_s"))  # fmt: skip
     with engine.connect() as conn:
         rows = conn.execute(sa.select(*cols).where(Run.campaign_id == campaign_id)).all()
     by_method: dict[str, list[sa.Row]] = {}
@@ -113,5 +125,6 @@ def method_stats(engine: Engine, campaign_id: int) -> list[MethodStats]:
             perigee_error_max_nmi=stat(per, "max"),
             apogee_error_max_nmi=stat(apo, "max"),
             wall_time_mean_s=stat(walls, "mean"),
+            domain_guard_handovers=sum(_handed_over(r) for r in rs),
         ))  # fmt: skip
     return out

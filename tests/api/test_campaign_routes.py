@@ -58,3 +58,28 @@ def test_cancel_a_queued_campaign(client):
     assert [x["id"] for x in listed["items"]] == [keep]
     everything = client.get("/api/v1/campaigns", params={"limit": 1}).json()
     assert everything["total"] == 2 and [x["id"] for x in everything["items"]] == [cid]
+
+
+def test_stress_preset_submit_flies_the_4_sigma_corners(client):
+    """The stress preset from the API: its definition in /presets, a submit over it keeps its
+    corner sampling and dispersed atmosphere, and the stored cases are the 4-sigma corners."""
+    from service.cli_campaign import PRESET_NAMES
+
+    assert set(PRESET_NAMES) == set(PRESETS)  # the CLI offers every preset
+    stress = client.get("/api/v1/presets").json()["stress"]
+    assert stress["dispersions"]["sampling"] == "corners"
+    assert stress["dispersions"]["corner_sigma"] == 4.0
+    assert stress["dispersions"]["atmosphere"]["enabled"] is True
+    assert stress["cases"] == 256 and "nn" in stress["methods"]
+    body = {k: v for k, v in fast_body(cases=3).items() if k != "settings"}
+    r = client.post("/api/v1/campaigns", json=body | {"preset": "stress"})
+    assert r.status_code == 201
+    cid = r.json()["id"]
+    d = client.get(f"/api/v1/campaigns/{cid}").json()["definition"]
+    assert d["dispersions"]["sampling"] == "corners" and d["cases"] == 3
+    items = client.get(f"/api/v1/campaigns/{cid}/cases").json()["items"]
+    draws = [x["draws"] for x in items]
+    assert [x["altitude_gd_ft"] for x in draws] == [95_000.0, 175_000.0, 95_000.0]
+    assert [x["velocity_r_fps"] for x in draws] == [5_500.0, 5_500.0, 6_500.0]
+    assert all(abs(x["flight_path_r_deg"] - 2.5) < 1e-12 for x in draws)
+    assert all(x["wind_speed_max_fps"] > 0.0 for x in draws)  # dispersed atmosphere

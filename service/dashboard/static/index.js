@@ -1,4 +1,4 @@
-// The campaigns list and the submit form (prefilled from the thesis preset).
+// The campaigns list and the submit form (prefilled from a preset, the thesis' first).
 "use strict";
 
 const PAGE_SIZE = 25;
@@ -7,7 +7,7 @@ const IDLE_POLL_MS = 20000;
 const FORM_FIELDS = ["name", "cases", "seed", "methods"];
 let listOffset = 0;
 let listTimer = null;
-let preset = null; // the thesis preset's definition (GET /presets)
+let preset = null; // the chosen preset's definition (GET /presets; thesis first)
 let idempotencyKey = null; // kept while the form's content is unchanged
 let methodOrder = []; // the preset's methods first, in its order, then the others
 let leaving = false; // navigating to a submitted campaign's page
@@ -182,6 +182,10 @@ async function initForm() {
     return;
   }
   preset = presets.thesis;
+  const select = document.getElementById("f-preset");
+  replace(select, Object.keys(presets).map((name) => el("option", { value: name }, name)));
+  select.value = "thesis";
+  select.addEventListener("change", () => { preset = presets[select.value]; fillForm(preset); });
   methodOrder = [...(preset.methods || [])];
   for (const m of methods.methods) if (!methodOrder.includes(m.name)) methodOrder.push(m.name);
   const byName = Object.fromEntries(methods.methods.map((m) => [m.name, m]));

@@ -336,3 +336,44 @@ def test_survey_cases() -> None:
         assert (c.case.thrust_multiplier, c.case.cd_multiplier) == (1.0, 1.0)
         assert (c.case.cl_multiplier, c.case.cm_multiplier) == (1.0, 1.0)
         assert all(c.draws[v] == getattr(c.case, v) for v in VARIABLES)
+
+
+# --- corner sampling (the stress preset's tails) --------------------------------------------
+
+
+def test_corners_are_every_sign_combination_at_corner_sigma() -> None:
+    d = Dispersions(sampling="corners", corner_sigma=4.0, atmosphere=NO_ATMOSPHERE.atmosphere)
+    corners = [sample_case(d, 1, k, 128) for k in range(128)]
+    signs = set()
+    for c in corners:
+        sign = []
+        for v in VARIABLES:
+            mean, sigma = TABLE_5_1[v]
+            z = (c.draws[v] - mean) / sigma
+            assert math.isclose(abs(z), 4.0, rel_tol=1e-9), (v, z)
+            sign.append(z > 0)
+            assert getattr(c.case, v) == c.draws[v]
+        signs.add(tuple(sign))
+    assert len(signs) == 128  # all 2^7 corners, once each
+    # bit i of the index is variable i's side; corners do not depend on the seed
+    assert corners[1].draws["altitude_gd_ft"] == 175_000.0
+    assert corners[2].draws["velocity_r_fps"] == 6_500.0
+    assert corners[0].draws["cm_multiplier"] == pytest.approx(0.6)
+    assert sample_case(d, 99, 37, 200).draws == corners[37].draws
+
+
+def test_corner_sampling_random_draws_inside_the_box_depend_on_seed_and_index() -> None:
+    d = Dispersions(sampling="corners", corner_sigma=4.0)
+    a = sample_case(d, 3, 130, 200)
+    assert a.draws == sample_case(d, 3, 130, 1000).draws  # not on n_cases
+    assert a.draws != sample_case(d, 4, 130, 200).draws
+    assert a.draws != sample_case(d, 3, 131, 200).draws
+    zs = []
+    for k in range(128, 200):
+        c = sample_case(d, 3, k, 200)
+        zs += [(c.draws[v] - TABLE_5_1[v][0]) / TABLE_5_1[v][1] for v in VARIABLES]
+    assert max(np.abs(zs)) <= 4.0 and max(np.abs(zs)) > 3.5  # inside, reaching the faces
+    # the dispersed atmosphere comes from the same (k, 1) stream as in random sampling
+    assert a.case.atmosphere == sample_case(Dispersions(), 3, 130, 200).case.atmosphere
+    fixed = d.model_copy(update={"cd_multiplier": Distribution(kind="fixed", mean=1.1, sigma=0)})
+    assert sample_case(fixed, 3, 5, 200).draws["cd_multiplier"] == 1.1

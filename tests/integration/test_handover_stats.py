@@ -1,0 +1,45 @@
+"""The NN's domain-guard hand-overs in a campaign: the run says so (details), the per-method
+stats count them (the JSON lookup on SQLite and PostgreSQL), the CLI table shows them."""
+
+from campaign_testlib import ON_BOTH_DATABASES
+
+from service.cli_campaign import campaign_table
+from sim_core.dispersions import Dispersions, Distribution
+from sim_core.guidance_nn import HANDOVER_KEY
+from worker.engine import Worker
+from worker.stats import method_stats
+
+# bench_nn's 4-sigma stress case 8: high, slow, shallow (175,000 ft, 5,500 ft/s, 2.5 deg),
+# nominal thrust and aero: outside the thesis' 1-sigma training domain at t = 93 s
+FAR_OUT = {"altitude_gd_ft": 175_000.0, "velocity_r_fps": 5_500.0, "flight_path_r_deg": 2.5}
+
+
+def _far_out() -> Dispersions:
+    d = Dispersions()
+    fixed = {
+        name: Distribution(kind="fixed", mean=FAR_OUT.get(name, getattr(d, name).mean), sigma=0)
+        for name in ("altitude_gd_ft", "velocity_r_fps", "flight_path_r_deg",
+                     "thrust_multiplier", "cd_multiplier", "cl_multiplier", "cm_multiplier")
+    }  # fmt: skip
+    return d.model_copy(update=fixed | {"atmosphere": d.atmosphere.model_copy(
+        update={"enabled": False})})  # fmt: skip
+
+
+@ON_BOTH_DATABASES
+def test_handovers_counted_per_method(store):
+    cid = store.create(cases=1, methods=["nn", "nn-thesis"], dispersions=_far_out(),
+                       settings={"nn_model_path": "thesis-1sigma"})  # fmt: skip
+    Worker(store.engine, store.data_dir, workers=1, lease_s=30).run(cid)
+    runs = {r.method: r for r in store.runs(cid)}
+    assert runs["nn"].status == "done", runs["nn"].failure_reason
+    assert runs["nn"].in_target_box
+    stats = {s.method: s for s in method_stats(store.engine, cid)}
+    assert stats["nn"].domain_guard_handovers == 1
+    assert stats["nn-thesis"].domain_guard_handovers == 0  # the thesis' module has no guard
+    table = campaign_table(store.engine, cid)
+    assert "to pc" in table.splitlines()[0]
+    nn_row = next(ln for ln in table.splitlines() if ln.split()[:1] == ["nn"])
+    assert nn_row.split()[13] == "1"  # method, 12 figures, then "to pc"
+    details = store.rows("SELECT details FROM runs WHERE campaign_id = :c AND method = 'nn'",
+                         c=cid)[0][0]  # fmt: skip
+    assert HANDOVER_KEY in str(details)
