@@ -263,8 +263,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --method optimize: also solve the free-control optimum and "
                      "report the cost of the 10-node table (parameterization gap)")  # fmt: skip
     fly.add_argument("--model", metavar="MODEL.json",
-                     help="with --method nn / nn-thesis: the model file of `ascent nn train` "
-                     "(default: the shipped model)")  # fmt: skip
+                     help="with --method nn / nn-thesis: a shipped model's name (default, "
+                     "thesis-1sigma: the thesis' 1-sigma training domain) or a model file of "
+                     "`ascent nn train` (default: default)")  # fmt: skip
     fly.add_argument("--peg-delay-dynamic-pressure-psf", type=float, default=25.0,
                      metavar="Q", help="with --method peg-delayed: fly the nominal alpha table "
                      "until the dynamic pressure falls below Q [psf], then PEG (default: "
