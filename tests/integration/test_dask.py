@@ -1,33 +1,78 @@
-"""The engine on a real Dask LocalCluster (2 worker processes, TCP on 127.0.0.1): the same
-results bit for bit as the local pool, a Dask worker SIGKILLed mid-campaign loses nothing,
-a hung run is cancelled at its timeout."""
+"""The engine on a real Dask cluster (a scheduler and 2 nanny-supervised worker processes, TCP on
+127.0.0.1): the same results bit for bit as the local pool, a Dask worker SIGKILLed
+mid-campaign loses nothing, a hung run is cancelled at its timeout."""
 
+import contextlib
 import json
 import os
 import signal
+import subprocess
+import sys
 import threading
 
 # fault_slow's flight time on the Dask workers, which inherit this process's environment
 os.environ["ASCENT_FAULT_SLEEP_S"] = "1.0"
 
 import pytest  # noqa: E402
-from campaign_testlib import Store, cli, mcap_payload, wait_for  # noqa: E402
+from campaign_testlib import REPO, Store, cli, mcap_payload, subprocess_env, wait_for  # noqa: E402
 
 from worker.engine import Worker  # noqa: E402
 
+START_S = 120.0  # scheduler up and both workers registered (loaded machine, cold imports)
+
 
 @pytest.fixture(scope="module")
-def cluster():
-    import dask
-    from distributed import Client, LocalCluster
+def cluster(tmp_path_factory):
+    """`dask scheduler` and `dask worker --nworkers 2` as processes, as the README and
+    docker-compose.yml run them: nannies restart their workers and nothing else manages them.
+    Not a LocalCluster: its manager (SpecCluster) closes a nanny for good when a worker of
+    that name is away `distributed.deploy.lost-worker-timeout` (15 s) after an *earlier*
+    removal of that name (a timer per removal, matched by name, dask/distributed#3088), so a
+    hung run's restart within 15 s of a SIGKILL lost the worker: 'Only 1/2 workers arrived'."""
+    from distributed import Client
 
-    with (
-        dask.config.set({"distributed.scheduler.worker-saturation": 1.0}),
-        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                     protocol="tcp", dashboard_address=None) as lc,
-        Client(lc) as client,
-    ):  # fmt: skip
-        yield "dask://" + lc.scheduler_address.removeprefix("tcp://"), client
+    root = tmp_path_factory.mktemp("dask")
+    sched_file = root / "scheduler.json"
+    env = subprocess_env(DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION="1.0")
+    procs: list[subprocess.Popen] = []
+
+    def start(name: str, args: str) -> subprocess.Popen:
+        """`python -m <args>` in its own session, its output in files of `root`."""
+        with open(root / f"{name}.out", "w") as out, open(root / f"{name}.err", "w") as err:
+            popen = dict(cwd=REPO, env=env, stdout=out, stderr=err, start_new_session=True)
+            procs.append(subprocess.Popen([sys.executable, "-m", *args.split()], **popen))
+        return procs[-1]
+
+    def log() -> str:
+        return "\n".join(f"--- {p.name}\n{p.read_text()[-3000:]}" for p in root.glob("*.err"))
+
+    def address() -> str | None:
+        with contextlib.suppress(OSError, ValueError):  # not yet written, or half written
+            return json.loads(sched_file.read_text())["address"]
+        assert scheduler.poll() is None, log()
+        return None
+
+    try:
+        scheduler = start("scheduler", "distributed.cli.dask_scheduler --host 127.0.0.1 "
+                          f"--port 0 --no-dashboard --scheduler-file {sched_file}")  # fmt: skip
+        addr = wait_for(address, START_S)
+        start("workers", f"distributed.cli.dask_worker {addr} --nworkers 2 --nthreads 1 "
+              f"--host 127.0.0.1 --no-dashboard --local-directory {root}")  # fmt: skip
+        with Client(addr, timeout=START_S) as client:
+            try:
+                client.wait_for_workers(2, timeout=START_S)
+            except TimeoutError:
+                pytest.fail(f"the Dask workers did not start:\n{log()}")
+            yield "dask://" + addr.removeprefix("tcp://"), client
+    finally:
+        for p in reversed(procs):  # the workers first; SIGTERM: the nannies close their workers
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, signal.SIGTERM)
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(timeout=30)
 
 
 def _run(store: Store, cid: int, executor: str = "local") -> Worker:
@@ -67,8 +112,17 @@ def test_cli_worker_with_dask_executor(store, cluster):
     """`ascent worker --once --executor dask://HOST:PORT` as a user runs it."""
     address, _ = cluster
     cid = store.create(cases=4, methods=["openloop"])
-    p = cli("worker", "--once", "--executor", address, "--db", store.url, "--data-dir",
-            str(store.data_dir), logdir=store.data_dir.parent)  # fmt: skip
+    p = cli(
+        "worker",
+        "--once",
+        "--executor",
+        address,
+        "--db",
+        store.url,
+        "--data-dir",
+        str(store.data_dir),
+        logdir=store.data_dir.parent,
+    )
     _, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
     assert "ascent worker: 4 done, 0 failed" in err
