@@ -27,6 +27,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from sim_core import disk_cache
+
 COLUMNS = ("dynamic_pressure_psf", "mach", "alpha_deg", "cd", "cl", "cm")
 STANDIN_FILE = "aero_tsto_standin.csv"
 
@@ -92,21 +94,27 @@ def _interpolant(t: AeroTables) -> ca.Function:
     extrapolates: the grid is padded with points on the edge lines (CasADi's spline is 0
     beyond its grid), and inputs beyond the padding are held at its ends."""
     f = _INTERPOLANTS.get(t.digest)
-    if f is None:
-        axes = [t.dynamic_pressure_psf, t.mach, t.alpha_deg]
-        v = np.stack([t.cd, t.cl, t.cm], axis=-1)  # (nq, nm, na, 3)
-        for dim in range(3):
-            axes[dim], v = _pad_axis(axes[dim], v, dim, PAD_FAR[dim])
-        # CasADi wants the values with the output fastest, then the first grid dimension.
-        values = np.transpose(v, (3, 0, 1, 2)).ravel(order="F")
-        spline = ca.interpolant("aero_spline_" + t.digest, "bspline", axes, values.tolist(),
-                                {"linear_solver": "csparse"})  # direct fit: 30x faster  # fmt: skip
-        x = ca.SX.sym("x", 3)
-        lo = ca.DM([ax[0] for ax in axes])
-        hi = ca.DM([ax[-1] for ax in axes])
-        f = ca.Function("aero_" + t.digest, [x], [spline(ca.fmin(ca.fmax(x, lo), hi))])
+    if f is None:  # the fit takes ~1 s: done once, then read from the disk cache (~3 ms)
+        f = disk_cache.cached("aero_spline", (t.digest,), lambda: _fit(t),
+                              lambda fn: fn.serialize().encode(),
+                              lambda b: ca.Function.deserialize(b.decode()))  # fmt: skip
         _INTERPOLANTS[t.digest] = f
     return f
+
+
+def _fit(t: AeroTables) -> ca.Function:
+    axes = [t.dynamic_pressure_psf, t.mach, t.alpha_deg]
+    v = np.stack([t.cd, t.cl, t.cm], axis=-1)  # (nq, nm, na, 3)
+    for dim in range(3):
+        axes[dim], v = _pad_axis(axes[dim], v, dim, PAD_FAR[dim])
+    # CasADi wants the values with the output fastest, then the first grid dimension.
+    values = np.transpose(v, (3, 0, 1, 2)).ravel(order="F")
+    spline = ca.interpolant("aero_spline_" + t.digest, "bspline", axes, values.tolist(),
+                            {"linear_solver": "csparse"})  # direct fit: 30x faster  # fmt: skip
+    x = ca.SX.sym("x", 3)
+    lo = ca.DM([ax[0] for ax in axes])
+    hi = ca.DM([ax[-1] for ax in axes])
+    return ca.Function("aero_" + t.digest, [x], [spline(ca.fmin(ca.fmax(x, lo), hi))])
 
 
 def load_tables(path: str | Path) -> AeroTables:

@@ -30,6 +30,7 @@ prediction for this case (the envelope theorem on the nominal's multipliers): a 
 NON_OPTIMAL_MARGIN_LB runs the other strategies and keeps the best.
 """
 
+import io
 import os
 import time
 from dataclasses import dataclass, field
@@ -39,7 +40,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from sim_core import codegen, flight, results, targets
+from sim_core import codegen, disk_cache, flight, results, targets
 from sim_core import constants as C
 from sim_core.aero import AeroTables
 from sim_core.atmosphere import profile
@@ -245,6 +246,30 @@ class NominalOptimum:
 
 @cache
 def nominal_optimum(aero: AeroTables | None = None, dt_s: float = 10.0) -> NominalOptimum:
+    """The nominal optimum: solved once, then read from the disk cache (`sim_core.disk_cache`,
+    keyed by the sources, library versions, aero tables and step) by every process."""
+    parts = (aero.digest if aero else "standin", float(dt_s))
+    return disk_cache.cached("nominal_optimum", parts, lambda: _solve_nominal(aero, dt_s),
+                             _encode_nominal, _decode_nominal)  # fmt: skip
+
+
+def _encode_nominal(nom: NominalOptimum) -> bytes:
+    buf = io.BytesIO()
+    np.savez(buf, z=nom.z, alpha_table_deg=nom.controls.alpha_table_deg,
+             meco_velocity_fps=nom.controls.meco_velocity_fps, weight_lb=nom.weight_lb,
+             p=nom.p, dweight_dp=nom.dweight_dp, bias_1s=nom.bias_1s)  # fmt: skip
+    return buf.getvalue()
+
+
+def _decode_nominal(payload: bytes) -> NominalOptimum:
+    a = np.load(io.BytesIO(payload), allow_pickle=False)
+    controls = Controls(tuple(float(x) for x in a["alpha_table_deg"]),
+                        float(a["meco_velocity_fps"]))  # fmt: skip
+    return NominalOptimum(a["z"], controls, float(a["weight_lb"]), a["p"], a["dweight_dp"],
+                          a["bias_1s"])  # fmt: skip
+
+
+def _solve_nominal(aero: AeroTables | None, dt_s: float) -> NominalOptimum:
     """Solve the nominal case from the thesis' Table 4.1 (targeting first if needed)."""
     prob = problem(aero, dt_s)
     p = nlp_parameters(Case())
