@@ -13,7 +13,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import sqlalchemy as sa
 from pydantic import ValidationError
 
 from service.cli_types import positive_int
@@ -39,6 +38,8 @@ def _settings(args: argparse.Namespace) -> Any:
 
 
 def _engine(settings: Any) -> Any:
+    import sqlalchemy as sa
+
     from worker.db import make_engine, upgrade_schema
 
     try:
@@ -50,6 +51,8 @@ def _engine(settings: Any) -> Any:
 
 
 def _campaign_or_error(engine: Any, campaign_id: int) -> Any:
+    import sqlalchemy as sa
+
     from worker.db import Campaign
 
     with engine.begin() as conn:
@@ -129,6 +132,8 @@ def campaign_table(engine: Any, campaign_id: int) -> str:
 
 def compare_table(engine: Any, first_id: int, second_id: int) -> str:
     """Two campaigns' tables side by side, with paired differences where cases match."""
+    import sqlalchemy as sa
+
     from worker.db import Run
 
     parts = [f"campaign {first_id}", campaign_table(engine, first_id), "",
@@ -250,6 +255,8 @@ def cmd_campaign_rerun(args: argparse.Namespace) -> int:
 
 
 def _case_or_error(engine: Any, cid: int, index: int) -> Any:
+    import sqlalchemy as sa
+
     from worker.engine import load_case
 
     try:
@@ -294,6 +301,8 @@ def cmd_campaign_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_campaign_list(args: argparse.Namespace) -> int:
+    import sqlalchemy as sa
+
     from worker.db import Campaign
 
     settings = _settings(args)

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from service.cli_types import positive_int, seed, sigma_scale
+from sim_core import constants as C
 
 DEFAULT_SEED = 431  # thesis 4.3.1; any seed but the campaigns' and benchmarks' (0, 1)
 
@@ -89,8 +90,6 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 def add_nn_commands(sub: Any) -> None:
     """Add `nn train` and `nn show` to the `ascent` subparsers."""
-    from worker.nn_training import THESIS_TRAINING_CASES
-
     nn = sub.add_parser(
         "nn",
         help="neural-network guidance: train or show a model",
@@ -107,7 +106,7 @@ def add_nn_commands(sub: Any) -> None:
     tr.add_argument(
         "--cases",
         type=positive_int,
-        default=THESIS_TRAINING_CASES,
+        default=C.NN_TRAINING_CASES,
         help="optimizations to attempt (default: %(default)s, the thesis')",
     )
     tr.add_argument(

@@ -14,8 +14,6 @@ import subprocess
 import sys
 from typing import Any
 
-import sqlalchemy as sa
-
 from service.cli_types import positive_int
 from service.errors import UserError
 
@@ -35,6 +33,8 @@ def _worker_child(settings: Any, workers: int | None) -> subprocess.Popen[bytes]
 
 def _shown(url: str) -> str:
     """A database URL fit for a log line (no password)."""
+    import sqlalchemy as sa
+
     return sa.make_url(url).render_as_string(hide_password=True)
 
 
@@ -50,6 +50,7 @@ def _stop(child: subprocess.Popen[bytes]) -> None:
 
 def cmd_serve(args: argparse.Namespace) -> int:
     """Serve the API (and the worker with --with-worker) until interrupted."""
+    import sqlalchemy as sa
     import uvicorn
 
     from service.api.app import create_app

@@ -82,3 +82,5 @@ WEIGHT_FLOOR_LB = 1000.0  # a run that burns below this has no vehicle left
 # a run diving back into the atmosphere: ~17x the nominal's peak (~120 psf), far past any
 # structure; also where RK4 at 1 s would go unstable in the stiff aero
 DYNAMIC_PRESSURE_LIMIT_PSF = 2000.0
+
+NN_TRAINING_CASES = 125  # thesis 4.3.1: 125 attempts, the 100 that converged kept

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import sqlalchemy as sa
 
+from sim_core import constants as C
 from sim_core.dispersions import Dispersions, Distribution
 from sim_core.nn_model import EPOCHS, NNModel, train_model
 from sim_core.nn_training_set import Trajectory, build_sets
@@ -29,7 +30,6 @@ from worker.db import Run, make_engine, upgrade_schema
 from worker.engine import Worker, create_campaign
 from worker.trajectory_log import read_channel
 
-THESIS_TRAINING_CASES = 125  # thesis 4.3.1: 125 attempts, the 100 that converged kept
 STATE_FIELDS = (
     "time_s",
     "velocity_r_fps",
@@ -163,7 +163,7 @@ def optimize_training_cases(
 
 def train_pipeline(
     work_dir: Path,
-    cases: int = THESIS_TRAINING_CASES,
+    cases: int = C.NN_TRAINING_CASES,
     seed: int = 0,
     workers: int = 2,
     sigma_scale: float = 1.0,
