@@ -5,8 +5,6 @@ eq. 4.9. The stand-in aero database differs from CBAERO, so the table shape and 
 checked to tolerances, not digits.
 """
 
-import time
-
 import numpy as np
 import pytest
 
@@ -71,11 +69,11 @@ def test_free_control_optimum_is_never_below_the_table(nominal):
 
 
 def test_unreachable_orbit_fails_clearly_and_quickly(nominal):
-    assert optimize.problem().targeter is not None  # built (compiled once) outside the timing
-    t0 = time.perf_counter()
     out = optimize.optimize_case(Case(thrust_multiplier=0.5))
     assert not out.converged
     assert out.reason and "converge" in out.reason
     assert out.flight is None and out.attempts  # no solution is reported, every try is listed
     assert not any(a.success for a in out.attempts if not a.strategy.startswith("homotopy"))
-    assert time.perf_counter() - t0 < 120.0
+    # quickly: a bounded number of solves (the strategies, the homotopy's budget), each
+    # capped in iterations (timing is bench/'s, not a test's)
+    assert len(out.attempts) <= 4 + optimize.HOMOTOPY_MAX_SOLVES

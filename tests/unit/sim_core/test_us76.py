@@ -18,8 +18,6 @@ The tolerance is 0.1 % relative for every quantity (the tables print 5 significa
 below 86 km and 4-5 above).
 """
 
-import time
-
 import numpy as np
 import pytest
 
@@ -131,12 +129,8 @@ def test_continuous_across_86_km() -> None:
         assert values[0] == pytest.approx(values[1], rel=1e-4), field
 
 
-def test_thousand_altitudes_well_under_a_second() -> None:
-    z_ft = np.linspace(0.0, km_to_ft(1000.0), 1000)
-    us76(z_ft)  # first call builds the upper-atmosphere table
-    start = time.perf_counter()
-    state = us76(z_ft)
-    assert time.perf_counter() - start < 0.5
+def test_thousand_altitudes_finite_and_falling() -> None:
+    state = us76(np.linspace(0.0, km_to_ft(1000.0), 1000))
     assert np.all(np.isfinite(state.pressure_psf)) and np.all(np.diff(state.pressure_psf) < 0.0)
 
 
