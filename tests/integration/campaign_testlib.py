@@ -126,9 +126,12 @@ class Proc(subprocess.Popen):  # type: ignore[type-arg]
     """A subprocess whose output goes to files (pool processes may hold pipes open)."""
 
     def communicate(self, input: Any = None, timeout: float | None = None) -> tuple[str, str]:
-        self.wait(timeout=timeout)
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.killpg(self.pid, signal.SIGKILL)  # anything left of its session
+        try:
+            self.wait(timeout=timeout)
+        finally:  # anything left of its session; all of it after a timeout (no orphan that
+            # loads the machine for the rest of the suite)
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(self.pid, signal.SIGKILL)
         return self.out_path.read_text(), self.err_path.read_text()
 
 
