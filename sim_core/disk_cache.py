@@ -39,7 +39,8 @@ def source_digest() -> str:
         if path.is_file() and "__pycache__" not in path.parts and path.suffix != ".pyc":
             h.update(str(path.relative_to(PACKAGE_DIR)).encode() + b"\0")
             h.update(path.read_bytes() + b"\0")
-    h.update(f"casadi {ca.CasadiMeta.version()} numpy {np.__version__} {platform.machine()}".encode())
+    versions = f"casadi {ca.CasadiMeta.version()} numpy {np.__version__} {platform.machine()}"
+    h.update(versions.encode())
     return h.hexdigest()
 
 
