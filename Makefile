@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test test-slow lint bench clean
+.PHONY: run test test-slow lint bench build clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -14,13 +14,17 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install -q -e '.[test]'
 	touch $(STAMP)
 
-run: $(STAMP)
+# every compiled library the methods need, built once (seconds when already built)
+build: $(STAMP)
+	$(BIN)/ascent build
+
+run: build
 	$(BIN)/ascent serve --with-worker --host 127.0.0.1 --port 8000 --data-dir data
 
-test: $(STAMP)
+test: build
 	$(BIN)/pytest -q
 
-test-slow: $(STAMP)
+test-slow: build
 	$(BIN)/pytest -q -m slow
 
 lint: $(STAMP)

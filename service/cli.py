@@ -7,14 +7,14 @@ option) end with one line on stderr naming the field and exit code 2, never a tr
 import argparse
 import json
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from pydantic import ValidationError
 
-from service.cli_campaign import add_campaign_commands
-from service.cli_nn import add_nn_commands, load_model_or_error
-from service.cli_serve import add_serve_command
+from service.cli_types import positive_int
 from service.errors import UserError
 from sim_core import constants as C
 from sim_core.aero import AeroTableError, AeroTables, load_tables
@@ -109,6 +109,7 @@ def _guided(
 def _nn(
     case: Case, aero: AeroTables | None, args: argparse.Namespace
 ) -> tuple[FlightResult, dict[str, object]]:
+    from service.cli_nn import load_model_or_error
     from sim_core.guidance_nn import THESIS, GuidanceFailed, NNOptions, fly_nn
 
     model = load_model_or_error(args.model)
@@ -196,13 +197,46 @@ def cmd_fly(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def cmd_build(args: argparse.Namespace) -> int:
+    """`ascent build`: build every compiled library the methods need (cached)."""
+    from worker.build import build_all, progress_line
+
+    t0 = time.perf_counter()
+    out = build_all(lambda k, n, b: print(progress_line(k, n, b), file=sys.stderr, flush=True),
+                    args.jobs)  # fmt: skip
+    failed = [b.name for b in out if b.status != "built"]
+    if failed:
+        raise UserError(f"could not build {', '.join(failed)} (is a C compiler installed?)")
+    what = f"{len(out)} libraries built" if out else "compiled code up to date"
+    print(f"ascent build: {what} in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _add_build_command(sub: Any) -> None:
+    b = sub.add_parser(
+        "build",
+        help="build every compiled library the methods need (once per install)",
+        description="Generate and compile the C code of every method's CasADi functions into "
+        "the cache (ASCENT_CACHE_DIR, default ~/.cache/ascent), one process per library. "
+        "Nothing is done for what is already built.",
+    )
+    b.add_argument("--jobs", type=positive_int, default=2,
+                   help="libraries built in parallel (default: %(default)s)")  # fmt: skip
+    b.set_defaults(func=cmd_build)
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The `ascent` parser; `only` ('fly' or 'build'): that command alone, so that a quick
+    command does not import the campaign and service modules (and scipy.stats)."""
     parser = argparse.ArgumentParser(
         prog="ascent",
         description="Monte Carlo ascent guidance analysis for a TSTO upper stage "
         "(staging to MECO, 50 x 100 nmi target).",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    if only == "build":
+        _add_build_command(sub)
+        return parser
     fly = sub.add_parser(
         "fly",
         help="fly one case to MECO and print its summary",
@@ -241,15 +275,24 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--mcap", metavar="FILE.mcap", help="write the time histories as MCAP")
     fly.add_argument("--plot", metavar="FILE.png", help="write a plot of the time histories")
     fly.set_defaults(func=cmd_fly)
+    if only == "fly":
+        return parser
+    from service.cli_campaign import add_campaign_commands
+    from service.cli_nn import add_nn_commands
+    from service.cli_serve import add_serve_command
+
     add_campaign_commands(sub)
     add_serve_command(sub)
     add_nn_commands(sub)
+    _add_build_command(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `ascent` command."""
-    args = build_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    first = argv[0] if argv else None
+    args = build_parser(first if first in ("fly", "build") else None).parse_args(argv)
     try:
         return int(args.func(args))
     except UserError as exc:

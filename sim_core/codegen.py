@@ -1,17 +1,28 @@
 """Compile CasADi functions to C with the machine's compiler, cached on disk.
 
-`compiled(fn)` generates C for fn, builds a shared library with `cc -O3` under the cache
-directory (ASCENT_CACHE_DIR, default ~/.cache/ascent), keyed by a hash of the generated
-source, and loads it with `casadi.external`. Without a working C compiler (or with
-ASCENT_NO_COMPILE=1) it returns fn itself, which CasADi's virtual machine runs ~10-50x slower.
-Concurrent processes are safe: each builds to a private temporary name and renames.
+`compiled_function(name, build, key)` is the fast path: the library's file name is a hash of
+what determines its code (`code_identity`: sim_core's sources and data files, the CasADi
+version, the compiler's identity and flags; plus `key`, e.g. an aero digest), so a process
+whose library is present loads it with `casadi.external` without building any graph or
+generating any C. `build()` (the CasADi functions to put in the library) is called only to
+build it. The library lives under the cache directory (ASCENT_CACHE_DIR, default
+~/.cache/ascent); a file that does not load (corrupt, truncated) is rebuilt.
+
+`compiled(fn)` is the older path, keyed by a hash of fn's generated source (so every process
+generates the C to find its library). Without a working C compiler (or with
+ASCENT_NO_COMPILE=1) both return the function itself, which CasADi's virtual machine runs
+~10-50x slower. Concurrent processes are safe: each builds to a private temporary name and
+renames. `worker.build.build_all` builds every library ahead of use (`ascent build`).
 """
 
 import hashlib
 import os
 import shutil
+import struct
 import subprocess
 import tempfile
+from collections.abc import Callable, Sequence
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +30,9 @@ import casadi as ca
 
 CFLAGS = ("-O3", "-fPIC", "-shared", "-march=x86-64-v2")
 BIG_SOURCE_BYTES = 1_000_000  # larger sources (NLP Hessians) build at -O1: minutes -> seconds
+_SIM_CORE = Path(__file__).resolve().parent
+# set by worker.build: compile only this library, leave the others to the virtual machine
+ONLY_ENV = "ASCENT_BUILD_ONLY"
 
 
 def cache_dir() -> Path:
@@ -33,69 +47,227 @@ def compiler() -> str | None:
     return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
 
 
+@cache
+def compiler_identity(cc: str) -> str:
+    """The compiler's path and `--version` text ('' parts if it does not answer)."""
+    try:
+        out = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
+        version = out.stdout
+    except (OSError, subprocess.SubprocessError):
+        version = ""
+    return f"{shutil.which(cc) or cc}\n{version}"
+
+
+@cache
+def _sources_digest() -> str:
+    """SHA-256 of sim_core's Python sources and data files (names and contents)."""
+    h = hashlib.sha256()
+    for p in sorted(_SIM_CORE.rglob("*")):
+        if p.is_file() and "__pycache__" not in p.parts and p.suffix not in (".pyc", ".so"):
+            h.update(p.relative_to(_SIM_CORE).as_posix().encode() + b"\0")
+            h.update(p.read_bytes())
+    return h.hexdigest()
+
+
+def code_identity(compiler_id: str, flags: Sequence[str] = CFLAGS) -> str:
+    """Everything that determines a library's code, but its own name and key: sim_core's
+    sources and data, the CasADi version, the compiler identity and the flags."""
+    return "\n".join((_sources_digest(), ca.CasadiMeta.version(), compiler_id, " ".join(flags)))
+
+
+def library_key(name: str, key: str = "", compiler_id: str | None = None,
+                flags: Sequence[str] = CFLAGS) -> str:  # fmt: skip
+    """The cache key of library `name` (20 hex digits)."""
+    if compiler_id is None:
+        cc = compiler()
+        compiler_id = compiler_identity(cc) if cc else ""
+    text = "\n".join((code_identity(compiler_id, flags), name, key))
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def library_path(name: str, key: str = "") -> Path:
+    """Where library `name` (with `key`) is cached."""
+    return cache_dir() / f"{name}_{library_key(name, key)}.so"
+
+
 _LOADED: dict[str, ca.Function] = {}
+# what became of each library this process asked for: cached, built, skipped or failed
+STATUS: dict[str, str] = {}
+
+
+def _load(symbol: str, lib: Path) -> ca.Function | None:
+    """The function `symbol` of a cached library, or None if absent or unloadable (a
+    corrupt file is removed so that it is rebuilt)."""
+    tag = f"{lib}:{symbol}"
+    if tag in _LOADED:
+        return _LOADED[tag]
+    if not lib.exists():
+        return None
+    try:
+        if not _whole_elf(lib):  # dlopen of a truncated file crashes (SIGBUS), not raises
+            raise RuntimeError(f"{lib}: not a whole shared object")
+        f = ca.external(symbol, str(lib))
+    except (OSError, RuntimeError):
+        lib.unlink(missing_ok=True)
+        return None
+    _LOADED[tag] = f
+    return f
+
+
+def _whole_elf(lib: Path) -> bool:
+    """True if lib is a 64-bit ELF file whose headers and loaded segments lie inside it."""
+    data = lib.read_bytes()
+    if len(data) < 64 or data[:4] != b"\x7fELF" or data[4] != 2:
+        return False
+    order = "<" if data[5] == 1 else ">"
+    phoff, shoff = struct.unpack_from(order + "QQ", data, 0x20)
+    phentsize, phnum, shentsize, shnum = struct.unpack_from(order + "HHHH", data, 0x36)
+    if phoff + phentsize * phnum > len(data) or shoff + shentsize * shnum > len(data):
+        return False
+    for i in range(phnum):
+        offset, _, _, filesz = struct.unpack_from(order + "QQQQ", data, phoff + i * phentsize + 8)
+        if offset + filesz > len(data):
+            return False
+    return True
+
+
+def _skip(name: str) -> bool:
+    """True when a build process for another library is running (worker.build)."""
+    only = os.environ.get(ONLY_ENV)
+    return only is not None and only != name
+
+
+def _build(fns: Sequence[ca.Function], lib: Path, cc: str) -> bool:
+    """Generate C for fns into one library at `lib`; False if the compiler fails."""
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+        cgen = ca.CodeGenerator(fns[0].name() + ".c", {"with_header": False})
+        for g in fns:
+            cgen.add(g)
+        src_path = Path(cgen.generate(tmp + os.sep))
+        flags = list(CFLAGS)
+        if src_path.stat().st_size > BIG_SOURCE_BYTES:
+            flags[0] = "-O1"
+        tmp_lib = Path(tmp) / "lib.so"
+        for fl in (flags, [f for f in flags if not f.startswith("-march")]):  # older compilers
+            try:
+                subprocess.run([cc, *fl, str(src_path), "-o", str(tmp_lib), "-lm"],
+                               check=True, capture_output=True, timeout=3600)  # fmt: skip
+            except (OSError, subprocess.SubprocessError):
+                continue
+            os.replace(tmp_lib, lib)
+            return True
+    return False
+
+
+def compiled_function(name: str, build: Callable[[], ca.Function | Sequence[ca.Function]],
+                      key: str = "", symbol: str | None = None) -> ca.Function:  # fmt: skip
+    """Function `symbol` (default: name) of library `name`: loaded from the cache if there,
+    else built from build() (its first function is the one returned; the others, e.g. its
+    derivatives, go into the same library). Without a compiler: build()'s first function.
+    `key`: what else determines the code (e.g. an aero digest, a step count)."""
+    cc = compiler()
+    if cc is None:
+        return _first(build())
+    lib = library_path(name, key)
+    f = _load(symbol or name, lib)
+    if f is not None:
+        STATUS.setdefault(name, "cached")
+        return f
+    fns = build()
+    fns = [fns] if isinstance(fns, ca.Function) else list(fns)
+    if _skip(name):
+        STATUS[name] = "skipped"
+        return fns[0]
+    f = _load(symbol or name, lib) if _build(fns, lib, cc) else None
+    STATUS[name] = "failed" if f is None else "built"
+    return f or fns[0]
+
+
+def _first(fns: ca.Function | Sequence[ca.Function]) -> ca.Function:
+    return fns if isinstance(fns, ca.Function) else fns[0]
 
 
 def compiled(fn: ca.Function, extra: tuple[ca.Function, ...] = ()) -> ca.Function:
     """fn compiled to native code (cached), or fn itself if no compiler works.
 
-    `extra` functions go into the same library; CasADi's naming convention makes them
-    fn's derivatives (e.g. `fn.reverse(1)`, named adj1_<fn>).
+    Keyed by fn's generated source (so this process generates it); prefer
+    `compiled_function`. `extra` functions go into the same library; CasADi's naming
+    convention makes them fn's derivatives (e.g. `fn.reverse(1)`, named adj1_<fn>).
     """
-    cc = compiler()
-    if cc is None:
-        return fn
-    out = cache_dir()
-    out.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out) as tmp:
-        cgen = ca.CodeGenerator(fn.name() + ".c", {"with_header": False})
-        cgen.add(fn)
-        for g in extra:
-            cgen.add(g)
-        src_path = Path(cgen.generate(tmp + os.sep))
-        src = src_path.read_bytes()
-        flags = list(CFLAGS)
-        if len(src) > BIG_SOURCE_BYTES:
-            flags[0] = "-O1"
-        key = hashlib.sha256(src + " ".join(flags).encode()).hexdigest()[:20]
-        lib = out / f"{fn.name()}_{key}.so"
-        if str(lib) in _LOADED:
-            return _LOADED[str(lib)]
-        if not lib.exists():
-            tmp_lib = Path(tmp) / "lib.so"
-            try:
-                subprocess.run([cc, *flags, str(src_path), "-o", str(tmp_lib), "-lm"],
-                               check=True, capture_output=True, timeout=600)  # fmt: skip
-            except (OSError, subprocess.SubprocessError):
-                try:  # older compilers without -march=x86-64-v2
-                    flags.remove("-march=x86-64-v2")
-                    subprocess.run([cc, *flags, str(src_path), "-o", str(tmp_lib), "-lm"],
-                                   check=True, capture_output=True, timeout=600)  # fmt: skip
-                except (OSError, subprocess.SubprocessError):
-                    return fn
-            os.replace(tmp_lib, lib)
-    f = ca.external(fn.name(), str(lib))
-    _LOADED[str(lib)] = f
-    return f
-
-
-def compiled_nlpsol(name: str, nlp: dict[str, Any], opts: dict[str, Any]
-                     ) -> tuple[ca.Function, ca.Function]:  # fmt: skip
-    """IPOPT on compiled code: the NLP's f/g (with its reverse derivative), gradient,
-    constraint Jacobian and Lagrangian Hessian as C (`codegen`), ~6x faster than CasADi's
-    virtual machine. Returns the solver and the Lagrangian-gradient function
-    (x, p, lam_f, lam_g) -> (f, g, grad_x, grad_p). Without a compiler: the plain solver."""
-    base = ca.nlpsol(name, "ipopt", nlp, opts)
-    grad = base.get_function("nlp_grad")
     if compiler() is None:
-        return base, grad
-    fg = ca.Function(name + "_fg", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"],
-                     ["f", "g"])  # fmt: skip
-    derived = {
-        "grad_f": compiled(base.get_function("nlp_grad_f")),
-        "jac_g": compiled(base.get_function("nlp_jac_g")),
-        "hess_lag": compiled(base.get_function("nlp_hess_l")),
-    }
-    fg_c = compiled(fg, (fg.reverse(1),))
-    solver = ca.nlpsol(name + "_c", "ipopt", fg_c, opts | derived | {"calc_lam_p": False})
-    return solver, compiled(grad)
+        return fn
+    return compiled_function(fn.name(), lambda: (fn, *extra), source_digest((fn, *extra)))
+
+
+def source_digest(fns: Sequence[ca.Function]) -> str:
+    """SHA-256 of the C source CasADi generates for fns."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cgen = ca.CodeGenerator(fns[0].name() + ".c", {"with_header": False})
+        for g in fns:
+            cgen.add(g)
+        return hashlib.sha256(Path(cgen.generate(tmp + os.sep)).read_bytes()).hexdigest()
+
+
+class LazyFunction:
+    """A function built on its first call (e.g. one evaluated once per process)."""
+
+    def __init__(self, build: Callable[[], ca.Function]) -> None:
+        self._build = build
+        self._fn: ca.Function | None = None
+
+    def __call__(self, *args: Any) -> Any:
+        if self._fn is None:
+            self._fn = self._build()
+        return self._fn(*args)
+
+
+NlpBuilder = Callable[[], dict[str, Any]]
+
+
+def compiled_nlpsol(name: str, nlp: dict[str, Any] | NlpBuilder, opts: dict[str, Any],
+                    key: str = "") -> tuple[ca.Function, Any]:  # fmt: skip
+    """IPOPT on compiled code: the NLP's f/g (with its reverse derivative), gradient,
+    constraint Jacobian and Lagrangian Hessian as C (`compiled_function`), ~6x faster than
+    CasADi's virtual machine. Returns the solver and the Lagrangian-gradient function
+    (x, p, lam_f, lam_g) -> (f, g, grad_x, grad_p), evaluated by the virtual machine (it
+    serves once per process: not worth a library).
+
+    `nlp`: the NLP dict, or (better) a function returning it, called only if a library is
+    missing: a warm process then builds no graph. The libraries are named `name`_fg,
+    `name`_grad_f, `name`_jac_g, `name`_hess_l and keyed by `key` (what else determines the
+    NLP, e.g. an aero digest)."""
+    made: dict[str, Any] = {}
+
+    def nlp_dict() -> dict[str, Any]:
+        if "nlp" not in made:
+            made["nlp"] = nlp() if callable(nlp) else nlp
+        return made["nlp"]
+
+    def base() -> ca.Function:
+        if "base" not in made:
+            made["base"] = ca.nlpsol(name, "ipopt", nlp_dict(), opts)
+        return made["base"]
+
+    grad = LazyFunction(lambda: base().get_function("nlp_grad"))
+    if compiler() is None:
+        return base(), grad
+
+    def fg() -> tuple[ca.Function, ca.Function]:
+        d = nlp_dict()
+        f = ca.Function(name + "_fg", [d["x"], d["p"]], [d["f"], d["g"]], ["x", "p"],
+                        ["f", "g"])  # fmt: skip
+        return f, f.reverse(1)
+
+    def derived(part: str) -> ca.Function:
+        fn_name = "nlp_" + part
+        return compiled_function(f"{name}_{part}", lambda: base().get_function(fn_name), key,
+                                 fn_name)  # fmt: skip
+
+    if not callable(nlp) and not key:  # a graph already built: key it by its source
+        key = source_digest(fg())
+    fg_c = compiled_function(name + "_fg", fg, key)
+    parts = {"grad_f": derived("grad_f"), "jac_g": derived("jac_g"),
+             "hess_lag": derived("hess_l")}  # fmt: skip
+    solver = ca.nlpsol(name + "_c", "ipopt", fg_c, opts | parts | {"calc_lam_p": False})
+    return solver, grad

@@ -17,7 +17,7 @@ and classifies the end (END_REASONS).
 """
 
 from dataclasses import dataclass
-from functools import cache, lru_cache
+from functools import cache, cached_property, lru_cache
 from typing import Any
 
 import casadi as ca
@@ -132,34 +132,55 @@ class FlightModel:
     """
 
     def __init__(self, aero: AeroTables, law: Steering, n_steer: int, name: str) -> None:
-        self.dynamics = Dynamics(aero)
+        self.aero = aero
         self.law = law
         self.n_steer = n_steer
         self.name = name
-        # SX right-hand side with the atmosphere values as an input
+        self.key = aero.digest  # with the name, what determines the compiled code
+
+    @cached_property
+    def dynamics(self) -> Dynamics:
+        return Dynamics(self.aero)
+
+    @cached_property
+    def rhs(self) -> ca.Function:
+        """SX right-hand side (x, sp, mult, atm_y) with the atmosphere values as an input."""
         xs = ca.SX.sym("x", N_STATE)
-        sps = ca.SX.sym("sp", n_steer)
+        sps = ca.SX.sym("sp", self.n_steer)
         ms = ca.SX.sym("mult", N_MULT)
         ys = ca.SX.sym("atm_y", profile.N_CHANNELS)
-        self.rhs = ca.Function(
-            "rhs_" + name, [xs, sps, ms, ys], [self.dynamics.xdot(xs, law, sps, ms, ys)]
-        )
-        fo = self.dynamics.forces(xs, law, sps, ms, ys)
-        self.outputs_sx = ca.Function("outputs_sx_" + name, [xs, sps, ms, ys], [_output_vector(fo)])
-        x = ca.MX.sym("x", N_STATE)
-        sp = ca.MX.sym("sp", n_steer)
-        mult = ca.MX.sym("mult", N_MULT)
-        atm = ca.MX.sym("atm", profile.N_PARAMETERS)
-        v_meco = ca.MX.sym("v_meco")
-        dt = ca.MX.sym("dt")
-        tau = ca.MX.sym("tau")
-        args = [x, sp, v_meco, mult, atm, dt]
-        arg_names = ["x", "sp", "v_meco", "mult", "atm", "dt"]
+        return ca.Function(
+            "rhs_" + self.name, [xs, sps, ms, ys],
+            [self.dynamics.xdot(xs, self.law, sps, ms, ys)],
+        )  # fmt: skip
 
+    @cached_property
+    def outputs_sx(self) -> ca.Function:
+        xs = ca.SX.sym("x", N_STATE)
+        sps = ca.SX.sym("sp", self.n_steer)
+        ms = ca.SX.sym("mult", N_MULT)
+        ys = ca.SX.sym("atm_y", profile.N_CHANNELS)
+        fo = self.dynamics.forces(xs, self.law, sps, ms, ys)
+        return ca.Function("outputs_sx_" + self.name, [xs, sps, ms, ys], [_output_vector(fo)])
+
+    def _symbols(self) -> tuple[list[Any], list[str]]:
+        args = [ca.MX.sym("x", N_STATE), ca.MX.sym("sp", self.n_steer), ca.MX.sym("v_meco"),
+                ca.MX.sym("mult", N_MULT), ca.MX.sym("atm", profile.N_PARAMETERS),
+                ca.MX.sym("dt")]  # fmt: skip
+        return args, ["x", "sp", "v_meco", "mult", "atm", "dt"]
+
+    def _f(self, sp: Any, mult: Any, atm: Any) -> Any:
         def f(xx: Any) -> Any:
             return self.rhs(xx, sp, mult, atmosphere_at(xx, atm))
 
-        x1 = rk4_step(f, x, dt)
+        return f
+
+    @cached_property
+    def step(self) -> ca.Function:
+        """One guarded RK4 step (module docstring): (x_next, end_code)."""
+        args, arg_names = self._symbols()
+        x, sp, v_meco, mult, atm, dt = args
+        x1 = rk4_step(self._f(sp, mult, atm), x, dt)
         h1 = ALTITUDE(x1)
         v1 = ca.norm_2(x1[3:6])
         rho1 = ca.exp(profile.lookup_values(h1, atm)[2])
@@ -182,27 +203,54 @@ class FlightModel:
         code = ca.MX(END_REASONS.index("nan") + 1)  # 1-based; nan unless a test hit
         for i in reversed(range(len(hits))):
             code = ca.if_else(hits[i], i + 1, code)
-        self.step = ca.Function(
-            "step_" + name, args, [ca.if_else(going, x1, x), (1 - going) * code],
+        return ca.Function(
+            "step_" + self.name, args, [ca.if_else(going, x1, x), (1 - going) * code],
             arg_names, ["x_next", "end_code"],
         )  # fmt: skip
-        # MECO inside the step: Newton on g(tau) = |v(RK4(x, tau))| - v_meco
+
+    @cached_property
+    def meco(self) -> ca.Function:
+        """MECO inside the step: Newton on g(tau) = |v(RK4(x, tau))| - v_meco."""
+        args, arg_names = self._symbols()
+        x, sp, v_meco, mult, atm, dt = args
+        f = self._f(sp, mult, atm)
+        tau = ca.MX.sym("tau")
+        v1 = ca.norm_2(rk4_step(f, x, dt)[3:6])
         g = ca.norm_2(rk4_step(f, x, tau)[3:6]) - v_meco
-        g_fun = ca.Function("g_" + name, [*args, tau], [g, ca.jacobian(g, tau)])
+        g_fun = ca.Function("g_" + self.name, [*args, tau], [g, ca.jacobian(g, tau)])
         v0 = ca.norm_2(x[3:6])
         t_k = dt * ca.fmin(ca.fmax((v_meco - v0) / (v1 - v0), 0.0), 1.0)
         for _ in range(MECO_NEWTON_ITERATIONS):
             gk, dgk = g_fun(*args, t_k)
             t_k = ca.fmin(ca.fmax(t_k - gk / dgk, 0.0), dt)
-        self.meco = ca.Function(
-            "meco_" + name, args, [rk4_step(f, x, t_k), t_k], arg_names, ["x_meco", "tau"]
+        return ca.Function(
+            "meco_" + self.name, args, [rk4_step(f, x, t_k), t_k], arg_names, ["x_meco", "tau"]
         )
-        self.outputs = ca.Function(
-            "outputs_" + name, [x, sp, mult, atm],
-            [self.outputs_sx(x, sp, mult, atmosphere_at(x, atm))],
-        )  # fmt: skip
-        self.chunk = codegen.compiled(self._unrolled_chunk())
-        self.meco_c = codegen.compiled(self.meco)
+
+    @cached_property
+    def outputs(self) -> ca.Function:
+        """The OUTPUT_NAMES quantities of a state (x, sp, mult, atm), compiled."""
+
+        def build() -> ca.Function:
+            args, _ = self._symbols()
+            x, sp, _, mult, atm, _ = args
+            return ca.Function("outputs_" + self.name, [x, sp, mult, atm],
+                               [self.outputs_sx(x, sp, mult, atmosphere_at(x, atm))])  # fmt: skip
+
+        return codegen.compiled_function("outputs_" + self.name, build, self.key)
+
+    @cached_property
+    def chunk(self) -> ca.Function:
+        return codegen.compiled_function("chunk_" + self.name, self._unrolled_chunk, self.key)
+
+    @cached_property
+    def meco_c(self) -> ca.Function:
+        return codegen.compiled_function("meco_" + self.name, lambda: self.meco, self.key)
+
+    @cached_property
+    def step_c(self) -> ca.Function:
+        """`step`, compiled (the guidance outer loops)."""
+        return codegen.compiled_function("step_" + self.name, lambda: self.step, self.key)
 
     def _unrolled_chunk(self) -> ca.Function:
         """CHUNK_STEPS steps in one MX graph -> (states after each step, end code).

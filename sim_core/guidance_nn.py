@@ -104,6 +104,10 @@ def cached_model(path: str | Path) -> NNModel:
 @cache
 def _features() -> ca.Function:
     """state -> (v_R [ft/s], h_gd [ft], gamma_R [deg], W [lb], perigee, apogee [nmi])."""
+    return codegen.compiled_function("nn_features", _features_fn)
+
+
+def _features_fn() -> ca.Function:
     x = ca.SX.sym("x", N_STATE)
     k = kinematics(x, ca.DM.zeros(profile.N_CHANNELS))  # no wind: v_R is Earth-relative
     per, apo, _, _ = apsides_expr(x[0:3], x[3:6])
@@ -115,7 +119,7 @@ def _features() -> ca.Function:
         per / C.FT_PER_NMI,
         apo / C.FT_PER_NMI,
     )
-    return codegen.compiled(ca.Function("nn_features", [x], [out]))
+    return ca.Function("nn_features", [x], [out])
 
 
 def features(x: np.ndarray) -> np.ndarray:

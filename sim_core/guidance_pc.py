@@ -179,37 +179,9 @@ class InnerLoop:
 
     def __init__(self, aero: AeroTables | None) -> None:
         self.model = flight.pitch_model(aero)
-        nominal = Case().parameters()  # the guidance computer's knowledge: nominal models only
-        mult_n = ca.DM(nominal[:N_MULT])
-        atm_n = ca.DM(nominal[N_MULT:].tolist())
-        x0 = ca.MX.sym("x", N_STATE)
-        theta0 = ca.MX.sym("theta0")
-        dtg = ca.MX.sym("dtg")
-        z = ca.MX.sym("z", N_Z)
-
-        nodes: list[Any] = [x0]
-        x2, x3 = self._sequence(x0, theta0, dtg, z, mult_n, atm_n, nodes)
-        traj = ca.horzcat(*nodes)
-        g = targets.TARGETS(x3)
-        alt_min = ca.mmin(ca.vertcat(*[ALTITUDE(n) for n in nodes]))
-
-        def energy(xx: Any) -> Any:
-            return 0.5 * ca.dot(xx[3:6], xx[3:6]) - C.MU_FT3_S2 / ca.norm_2(xx[0:3])
-
-        args = [x0, theta0, dtg, z]
-        names = ["x", "theta0", "dtg", "z"]
-        self.predict = codegen.compiled(ca.Function("pc_predict", args, [traj], names, ["states"]))
-        self.evaluate = codegen.compiled(ca.Function(
-            "pc_evaluate", args,
-            [g, ca.jacobian(g[:N_TARGETED], z), x3, energy(x2), energy(x3), alt_min], names,
-            ["g", "jac", "x_end", "energy_seg2", "energy_end", "altitude_min"],
-        ))  # fmt: skip
-        # IPOPT on the scaled controls u = z / Z_SCALE; p = (x, theta0, dtg, u_ref)
-        u = ca.MX.sym("u", N_Z)
-        p = ca.MX.sym("p", N_STATE + 2 + N_Z)
-        _, xe = self._sequence(p[:N_STATE], p[N_STATE], p[N_STATE + 1], u * Z_SCALE, mult_n,
-                               atm_n, [])  # fmt: skip
-        res = (targets.TARGETS(xe)[:N_TARGETED] - TARGET_VALUES) / RESIDUAL_SCALE
+        key = self.model.key  # with sim_core's code, what determines the compiled functions
+        self.predict = codegen.compiled_function("pc_predict", self._predict_fn, key)
+        self.evaluate = codegen.compiled_function("pc_evaluate", self._evaluate_fn, key)
         opts: dict[str, Any] = {
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
@@ -218,10 +190,62 @@ class InnerLoop:
             "ipopt.tol": 1e-8,
             "ipopt.constr_viol_tol": NEWTON_TOLERANCE,
         }
-        feas = {"x": u, "p": p, "f": ca.sumsqr(u - p[N_STATE + 2 :]), "g": res}
-        self.feasibility, _ = codegen.compiled_nlpsol("pc_feasibility", feas, opts)
-        best = {"x": u, "p": p, "f": -xe[_WEIGHT] / W_SCALE_LB, "g": res}
-        self.optimal, _ = codegen.compiled_nlpsol("pc_sequence_optimum", best, opts)
+        # IPOPT on the scaled controls u = z / Z_SCALE; p = (x, theta0, dtg, u_ref)
+        self.feasibility, _ = codegen.compiled_nlpsol("pc_feasibility", self._feasibility_nlp,
+                                                      opts, key)  # fmt: skip
+        self.optimal, _ = codegen.compiled_nlpsol("pc_sequence_optimum", self._optimal_nlp, opts,
+                                                  key)  # fmt: skip
+
+    @staticmethod
+    def _nominal() -> tuple[ca.DM, ca.DM]:
+        """The guidance computer's knowledge: nominal models only."""
+        nominal = Case().parameters()
+        return ca.DM(nominal[:N_MULT]), ca.DM(nominal[N_MULT:].tolist())
+
+    def _graph(self) -> tuple[list[Any], list[str], list[Any], Any, Any]:
+        """(args, names, RK4 nodes, state after segment 2, end state) from symbols."""
+        x0 = ca.MX.sym("x", N_STATE)
+        theta0 = ca.MX.sym("theta0")
+        dtg = ca.MX.sym("dtg")
+        z = ca.MX.sym("z", N_Z)
+        nodes: list[Any] = [x0]
+        x2, x3 = self._sequence(x0, theta0, dtg, z, *self._nominal(), nodes)
+        return [x0, theta0, dtg, z], ["x", "theta0", "dtg", "z"], nodes, x2, x3
+
+    def _predict_fn(self) -> ca.Function:
+        args, names, nodes, _, _ = self._graph()
+        return ca.Function("pc_predict", args, [ca.horzcat(*nodes)], names, ["states"])
+
+    def _evaluate_fn(self) -> ca.Function:
+        args, names, nodes, x2, x3 = self._graph()
+        g = targets.TARGETS(x3)
+        alt_min = ca.mmin(ca.vertcat(*[ALTITUDE(n) for n in nodes]))
+
+        def energy(xx: Any) -> Any:
+            return 0.5 * ca.dot(xx[3:6], xx[3:6]) - C.MU_FT3_S2 / ca.norm_2(xx[0:3])
+
+        return ca.Function(
+            "pc_evaluate", args,
+            [g, ca.jacobian(g[:N_TARGETED], args[3]), x3, energy(x2), energy(x3), alt_min],
+            names, ["g", "jac", "x_end", "energy_seg2", "energy_end", "altitude_min"],
+        )  # fmt: skip
+
+    def _residual(self) -> tuple[Any, Any, Any, Any]:
+        """(u, p, scaled residual, end state) of the sequence in the scaled controls."""
+        u = ca.MX.sym("u", N_Z)
+        p = ca.MX.sym("p", N_STATE + 2 + N_Z)
+        _, xe = self._sequence(p[:N_STATE], p[N_STATE], p[N_STATE + 1], u * Z_SCALE,
+                               *self._nominal(), [])  # fmt: skip
+        res = (targets.TARGETS(xe)[:N_TARGETED] - TARGET_VALUES) / RESIDUAL_SCALE
+        return u, p, res, xe
+
+    def _feasibility_nlp(self) -> dict[str, Any]:
+        u, p, res, _ = self._residual()
+        return {"x": u, "p": p, "f": ca.sumsqr(u - p[N_STATE + 2 :]), "g": res}
+
+    def _optimal_nlp(self) -> dict[str, Any]:
+        u, p, res, xe = self._residual()
+        return {"x": u, "p": p, "f": -xe[_WEIGHT] / W_SCALE_LB, "g": res}
 
     def _sequence(self, x: Any, theta0: Any, dtg: Any, z: Any, mult: Any, atm: Any,
                   nodes: list[Any]) -> tuple[Any, Any]:  # fmt: skip
@@ -469,7 +493,7 @@ def nominal_solution(aero: AeroTables | None = None) -> Solution:
 def _outer_step(aero: AeroTables | None = None) -> tuple[ca.Function, ca.Function]:
     """The pitch model's guarded RK4 step and MECO location, compiled (outer loop)."""
     model = flight.pitch_model(aero)
-    return codegen.compiled(model.step), model.meco_c
+    return model.step_c, model.meco_c
 
 
 def fly_for(x: np.ndarray, pitch_rad: float, duration_s: float, v_meco_fps: float,

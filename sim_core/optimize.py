@@ -33,7 +33,7 @@ NON_OPTIMAL_MARGIN_LB runs the other strategies and keeps the best.
 import os
 import time
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, cached_property
 from typing import Any
 
 import casadi as ca
@@ -121,22 +121,8 @@ class TableProblem:
         raw = self.model.fly(nominal.initial_state(), np.radians(C.ALPHA_TABLE_NOMINAL_DEG),
                              C.MECO_VELOCITY_NOMINAL_FPS, nominal.parameters(), dt_s)  # fmt: skip
         self.n_steps = max(1, round(float(raw.states[-1, 7]) / dt_s))
-        z = ca.MX.sym("z", N_Z)
-        p = ca.MX.sym("p", N_P)
-        x0 = p[:N_STATE]
-        mult = p[N_STATE : N_STATE + N_MULT]
-        atm = p[N_STATE + N_MULT : N_STATE + N_MULT + profile.N_PARAMETERS]
-        bias = p[N_P - len(targets.NAMES) :]
-        alpha, h = z[:N_ALPHA], z[N_ALPHA] * T_SCALE_S / self.n_steps
-
-        def f(xx: Any) -> Any:
-            return self.model.rhs(xx, alpha, mult, atmosphere_at(xx, atm))
-
-        x = x0
-        for _ in range(self.n_steps):
-            x = rk4_step(f, x, h)
-        self.end_state = ca.Function("table_end_state", [z, p], [x])
-        g = ca.vertcat(targets.TARGETS(x) + bias, ca.norm_2(x[3:6])) / G_SCALE
+        # what determines the compiled NLP besides sim_core's code
+        self.key = f"{self.model.key} dt={dt_s!r} n={self.n_steps}"
         self.lbg = np.r_[targets.LOWER, MECO_VELOCITY_BOUNDS_FPS[0]] / G_SCALE
         self.ubg = np.r_[targets.UPPER, MECO_VELOCITY_BOUNDS_FPS[1]] / G_SCALE
         self.opts: dict[str, Any] = {
@@ -156,19 +142,51 @@ class TableProblem:
             "ipopt.acceptable_constr_viol_tol": 1e-7,
             "ipopt.acceptable_obj_change_tol": 1e-6,
         }
-        self._z, self._p, self._g = z, p, g
-        nlp: dict[str, Any] = {"x": z, "p": p, "f": -x[6] / W_SCALE_LB, "g": g}
-        self.optimizer, self.lagrangian_grad = codegen.compiled_nlpsol("table_opt", nlp, self.opts)
+        self.end_state = codegen.compiled_function(
+            "table_end_state", lambda: ca.Function("table_end_state", [self._graph["z"],
+            self._graph["p"]], [self._graph["x"]]), self.key)  # fmt: skip
+        self.optimizer, self.lagrangian_grad = codegen.compiled_nlpsol(
+            "table_opt", self._optimize_nlp, self.opts, self.key
+        )
         self._targeter: ca.Function | None = None
+
+    @cached_property
+    def _graph(self) -> dict[str, Any]:
+        """The NLP's MX graph: variables z, parameters p, end state x, constraints g (built
+        only when a compiled library is missing)."""
+        z = ca.MX.sym("z", N_Z)
+        p = ca.MX.sym("p", N_P)
+        x0 = p[:N_STATE]
+        mult = p[N_STATE : N_STATE + N_MULT]
+        atm = p[N_STATE + N_MULT : N_STATE + N_MULT + profile.N_PARAMETERS]
+        bias = p[N_P - len(targets.NAMES) :]
+        alpha, h = z[:N_ALPHA], z[N_ALPHA] * T_SCALE_S / self.n_steps
+
+        def f(xx: Any) -> Any:
+            return self.model.rhs(xx, alpha, mult, atmosphere_at(xx, atm))
+
+        x = x0
+        for _ in range(self.n_steps):
+            x = rk4_step(f, x, h)
+        g = ca.vertcat(targets.TARGETS(x) + bias, ca.norm_2(x[3:6])) / G_SCALE
+        return {"z": z, "p": p, "x": x, "g": g}
+
+    def _optimize_nlp(self) -> dict[str, Any]:
+        gr = self._graph
+        return {"x": gr["z"], "p": gr["p"], "f": -gr["x"][6] / W_SCALE_LB, "g": gr["g"]}
+
+    def _target_nlp(self) -> dict[str, Any]:
+        gr = self._graph
+        z_ref = ca.MX.sym("z_ref", N_Z)
+        return {"x": gr["z"], "p": ca.vertcat(gr["p"], z_ref), "f": ca.sumsqr(gr["z"] - z_ref),
+                "g": gr["g"]}  # fmt: skip
 
     @property
     def targeter(self) -> ca.Function:
         """Feasibility NLP: closest controls to a reference that meet the constraints."""
         if self._targeter is None:
-            z_ref = ca.MX.sym("z_ref", N_Z)
-            feas: dict[str, Any] = {"x": self._z, "p": ca.vertcat(self._p, z_ref),
-                                    "f": ca.sumsqr(self._z - z_ref), "g": self._g}  # fmt: skip
-            self._targeter, _ = codegen.compiled_nlpsol("table_target", feas, self.opts)
+            self._targeter, _ = codegen.compiled_nlpsol("table_target", self._target_nlp,
+                                                        self.opts, self.key)  # fmt: skip
         return self._targeter
 
     def z_from(self, c: Controls, case_p: Any, x0: np.ndarray) -> np.ndarray:

@@ -258,6 +258,9 @@ class WorkerStats:
     log: list[str] = field(default_factory=list)
 
 
+_COMPILED_READY = False  # build_all has run in this process
+
+
 class Worker:
     """One worker's main process: claims, executor, leases, results. `run()` until stopped.
 
@@ -286,6 +289,24 @@ class Worker:
     def stop(self) -> None:
         self._stop = True
 
+    def report_status(self, text: str) -> None:
+        """What this worker is doing, for whoever watches it (here: stderr)."""
+        self._log(text)
+
+    def prepare_compiled_code(self) -> None:
+        """Build the compiled libraries the methods need (once per process; seconds when
+        cached), reporting each one."""
+        global _COMPILED_READY
+        if _COMPILED_READY:
+            return
+        from worker.build import build_all
+
+        def progress(k: int, n: int, b: Any) -> None:
+            self.report_status(f"preparing compiled code ({k} of {n}): {b.name}")
+
+        build_all(progress)
+        _COMPILED_READY = True
+
     def _definition(self, campaign_id: int) -> CampaignDefinition:
         if campaign_id not in self._definitions:
             self._definitions[campaign_id] = load_definition(self.engine, campaign_id)
@@ -295,6 +316,7 @@ class Worker:
             on_progress: ProgressFn | None = None) -> WorkerStats:  # fmt: skip
         """Process queued runs (of `campaign_id`, or of any campaign) until stopped; with
         `once`, return when no run is queued or running any more."""
+        self.prepare_compiled_code()  # before the pool forks: children load, never compile
         self.executor.start()  # processes up (and warm) before claims
         next_maint = 0.0
         try:

@@ -1,0 +1,86 @@
+"""The compiled-code cache (sim_core.codegen): its key, corrupt files, the warm path."""
+
+import casadi as ca
+import pytest
+
+from sim_core import codegen
+
+pytestmark = pytest.mark.skipif(codegen.compiler() is None, reason="no C compiler")
+
+
+def _square() -> ca.Function:
+    x = ca.SX.sym("x")
+    return ca.Function("t_square", [x], [x * x])
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("ASCENT_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv(codegen.ONLY_ENV, raising=False)
+    codegen._LOADED.clear()
+    yield tmp_path
+    codegen._LOADED.clear()
+
+
+def test_key_covers_compiler_flags_name_and_key():
+    base = codegen.library_key("lib", "k", compiler_id="gcc (Debian 12.2.0) 12.2.0")
+    assert base == codegen.library_key("lib", "k", compiler_id="gcc (Debian 12.2.0) 12.2.0")
+    assert base != codegen.library_key("lib", "k", compiler_id="gcc (Debian 13.1.0) 13.1.0")
+    flags = ("-O2", *codegen.CFLAGS[1:])
+    assert base != codegen.library_key("lib", "k", compiler_id="gcc (Debian 12.2.0) 12.2.0",
+                                       flags=flags)  # fmt: skip
+    assert base != codegen.library_key("lib2", "k", compiler_id="gcc (Debian 12.2.0) 12.2.0")
+    assert base != codegen.library_key("lib", "k2", compiler_id="gcc (Debian 12.2.0) 12.2.0")
+
+
+def test_key_covers_the_real_compiler_identity():
+    cc = codegen.compiler()
+    assert codegen.compiler_identity(cc).strip()  # path and --version text
+    assert codegen.library_key("lib") == codegen.library_key(
+        "lib", compiler_id=codegen.compiler_identity(cc)
+    )
+
+
+def test_warm_library_loads_without_building(cache):
+    f = codegen.compiled_function("t_square", _square)
+    assert float(f(3.0)) == 9.0
+    assert codegen.library_path("t_square").exists()
+    codegen._LOADED.clear()  # as a new process
+
+    def no_build() -> ca.Function:
+        raise AssertionError("a cached library must load without building its graph")
+
+    g = codegen.compiled_function("t_square", no_build)
+    assert g.class_name() == "External" and float(g(4.0)) == 16.0
+
+
+def _named(name: str):
+    def build() -> ca.Function:
+        x = ca.SX.sym("x")
+        return ca.Function(name, [x], [x * x])
+
+    return build
+
+
+@pytest.mark.parametrize("kind", ["garbage", "truncated"])
+def test_corrupt_library_is_rebuilt(cache, kind):
+    # another process left a bad file (never loaded here: a loaded library is never rewritten)
+    name = f"t_{kind}"
+    if kind == "garbage":
+        junk = b"not a shared object"
+    else:
+        codegen.compiled_function("t_whole", _named("t_whole"))
+        junk = codegen.library_path("t_whole").read_bytes()[:1000]
+    lib = codegen.library_path(name)
+    lib.write_bytes(junk)
+    f = codegen.compiled_function(name, _named(name))
+    assert f.class_name() == "External" and float(f(5.0)) == 25.0
+    assert lib.read_bytes()[:4] == b"\x7fELF" and lib.stat().st_size > len(junk)
+
+
+def test_build_only_mode_leaves_other_libraries_to_the_vm(cache, monkeypatch):
+    monkeypatch.setenv(codegen.ONLY_ENV, "something_else")
+    f = codegen.compiled_function("t_square", _square)
+    assert f.class_name() != "External" and float(f(2.0)) == 4.0
+    assert not codegen.library_path("t_square").exists()
+    assert codegen.STATUS["t_square"] == "skipped"
