@@ -120,11 +120,13 @@ def build_all(progress: Progress | None = None, jobs: int = 2) -> list[Built]:
     todo = probe()
     if not todo:
         return []
+    # longest first (the NLP Hessians, then Jacobians): the parallel build ends soonest
+    order = sorted(todo, key=lambda n: (not n.endswith("_hess_l"), not n.endswith("_jac_g")))
     done: list[Built] = []
     pool = ProcessPoolExecutor(max_workers=max(1, jobs), mp_context=get_context("spawn"),
                                max_tasks_per_child=1)  # fmt: skip
     with pool:
-        pending: set[Future[Built]] = {pool.submit(_build_one, n, m) for n, m in todo.items()}
+        pending: set[Future[Built]] = {pool.submit(_build_one, n, todo[n]) for n in order}
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in finished:
