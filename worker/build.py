@@ -42,10 +42,10 @@ def _pc() -> None:
 
 
 def _pc_optimal() -> None:
-    from sim_core import guidance_pc
+    from sim_core import guidance_pc_optimal
 
     _pc()
-    guidance_pc.optimal_inner_loop()
+    guidance_pc_optimal.optimal_inner_loop()
 
 
 def _nn() -> None:
@@ -53,6 +53,14 @@ def _nn() -> None:
 
     _pc()
     guidance_nn._features()
+
+
+def _peg() -> None:
+    from sim_core import peg_cycle
+
+    _pc()
+    peg_cycle._iterate()
+    peg_cycle._navigation()
 
 
 # method (worker.methods.METHODS) -> what constructs its compiled functions
@@ -63,6 +71,8 @@ TRIGGERS: dict[str, Callable[[], None]] = {
     "pc-optimal": _pc_optimal,
     "nn": _nn,
     "nn-thesis": _nn,
+    "peg": _peg,
+    "peg-delayed": _peg,
 }
 
 
