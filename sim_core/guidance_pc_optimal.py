@@ -79,7 +79,9 @@ OPT_NEWTON_MAX_ITERATIONS = 4
 OPT_HESSIAN_EVERY = 1_000_000  # Lagrangian Hessian re-evaluated every m-th Newton interval
 OPT_NEWTON_TOLERANCE = 1e-4  # active-constraint residual, scaled (1e-4 nmi: 1/45 of the margin)
 OPT_NEWTON_MAX_STEP = 0.5  # scaled: 5 deg of pitch, 50 s of T; longer -> IPOPT
-OPT_ACTIVE_MULTIPLIER = 1e-8  # |lam_g| above this: the constraint is active
+# active constraint: |lam_g| above this fraction of the largest (IPOPT leaves ~1e-8 on the
+# inactive flight path angle range, ~1e-3 on the active ones)
+OPT_ACTIVE_MULTIPLIER_RATIO = 1e-3
 # --- guess check (issue 17) ---------------------------------------------------------------------
 OPT_GUESS_FPA_DEG = 0.5  # a descending guess is biased up until it predicts this MECO FPA
 OPT_GUESS_BIAS_DEG = (1.0, 2.0, 4.0, 8.0, 16.0)  # tried in turn (the last one if none does)
@@ -248,7 +250,7 @@ class OptimalInnerLoop:
         if self.lam_g is None or self.hessian is None:
             return False, law, np.full(N_STATE, np.nan), 0, "no optimum to re-target from"
         lam = self.lam_g
-        active = np.abs(lam) > OPT_ACTIVE_MULTIPLIER
+        active = np.abs(lam) > OPT_ACTIVE_MULTIPLIER_RATIO * np.max(np.abs(lam))
         upper = lam > 0.0  # CasADi: lam_g > 0 on an upper bound, < 0 on a lower one
         bound = np.where(upper, self.ubg, self.lbg)[active]
         lo, hi = self._bounds(law, False)
