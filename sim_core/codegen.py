@@ -11,13 +11,16 @@ build it. The library lives under the cache directory (ASCENT_CACHE_DIR, default
 `compiled(fn)` is the older path, keyed by a hash of fn's generated source (so every process
 generates the C to find its library). Without a working C compiler (or with
 ASCENT_NO_COMPILE=1) both return the function itself, which CasADi's virtual machine runs
-~10-50x slower. Concurrent processes are safe: each builds to a private temporary name and
-renames. `worker.build.build_all` builds every library ahead of use (`ascent build`).
+~10-50x slower. Concurrent processes are safe: one builds a library (a lock file beside it)
+to a private temporary name and renames; the others wait and load it.
+`worker.build.build_all` builds every library ahead of use (`ascent build`).
 """
 
+import fcntl
 import hashlib
 import os
 import shutil
+import signal
 import struct
 import subprocess
 import tempfile
@@ -138,8 +141,19 @@ def _skip(name: str) -> bool:
 
 
 def _build(fns: Sequence[ca.Function], lib: Path, cc: str) -> bool:
-    """Generate C for fns into one library at `lib`; False if the compiler fails."""
+    """Generate C for fns into one library at `lib`; False if the compiler fails.
+
+    One process at a time builds a given library (an exclusive lock on `lib`.lock): the
+    others wait for it and load its result instead of compiling the same source again."""
     lib.parent.mkdir(parents=True, exist_ok=True)
+    with open(lib.with_suffix(".lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if lib.exists() and _whole_elf(lib):
+            return True
+        return _compile(fns, lib, cc)
+
+
+def _compile(fns: Sequence[ca.Function], lib: Path, cc: str) -> bool:
     with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
         cgen = ca.CodeGenerator(fns[0].name() + ".c", {"with_header": False})
         for g in fns:
@@ -150,14 +164,26 @@ def _build(fns: Sequence[ca.Function], lib: Path, cc: str) -> bool:
             flags[0] = "-O1"
         tmp_lib = Path(tmp) / "lib.so"
         for fl in (flags, [f for f in flags if not f.startswith("-march")]):  # older compilers
-            try:
-                subprocess.run([cc, *fl, str(src_path), "-o", str(tmp_lib), "-lm"],
-                               check=True, capture_output=True, timeout=3600)  # fmt: skip
-            except (OSError, subprocess.SubprocessError):
-                continue
-            os.replace(tmp_lib, lib)
-            return True
+            if _run_compiler([cc, *fl, str(src_path), "-o", str(tmp_lib), "-lm"]):
+                os.replace(tmp_lib, lib)
+                return True
     return False
+
+
+def _run_compiler(cmd: list[str], timeout_s: float = 3600.0) -> bool:
+    """Run the compiler in its own process group; on timeout the whole group is killed
+    (killing `cc` alone leaves its `cc1` running on)."""
+    try:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)  # fmt: skip
+    except OSError:
+        return False
+    try:
+        return proc.wait(timeout=timeout_s) == 0
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        return False
 
 
 def compiled_function(name: str, build: Callable[[], ca.Function | Sequence[ca.Function]],
