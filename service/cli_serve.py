@@ -1,17 +1,28 @@
-"""`ascent serve`: the API and dashboard (uvicorn), optionally with a worker beside it.
+"""`ascent serve`: the API and dashboard (uvicorn), optionally with a supervised worker.
+
+Binding to anything but a loopback address without a token is refused (exit 2, with how to
+set one), unless `--insecure-no-token` says so, which is then logged loudly.
 
 `--with-worker` starts `ascent worker` as a child process on the same database and data
 directory (given in its environment, so no password shows in `ps`), so that the worker's pool
 runs in that process's main thread (worker.engine: the pool's fork server dies with the thread
-that started it). The child dies with the server (PR_SET_PDEATHSIG, even on SIGKILL), and
-Ctrl-C stops both: the terminal's SIGINT reaches both, and the server sends SIGTERM to the
-worker when it stops and waits for it to hand its runs in flight back to the queue.
+that started it). `WorkerSupervisor` restarts a child that dies (any exit but a clean stop),
+after a backoff of 1, 2, 4 ... 60 s (back to 1 s once a child has lived 60 s), and logs each
+death and restart. The child dies with the server (PR_SET_PDEATHSIG, even on SIGKILL; the
+supervisor thread that started it lives as long as the server), and Ctrl-C stops both: the
+terminal's SIGINT reaches both, and the server sends SIGTERM to the worker when it stops and
+waits for it to hand its runs in flight back to the queue.
 """
 
 import argparse
+import ipaddress
+import logging
 import os
+import signal
 import subprocess
 import sys
+import threading
+import time
 from typing import Any
 
 import sqlalchemy as sa
@@ -20,6 +31,28 @@ from service.cli_types import positive_int
 from service.errors import UserError
 
 WORKER_STOP_S = 30.0
+BACKOFF_S = (1.0, 60.0)  # first and largest wait before a restart
+HEALTHY_RUN_S = 60.0  # a child that lived this long resets the backoff
+LOOPBACK_NAMES = frozenset({"localhost", "ip6-localhost"})
+TOKEN_HOWTO = (
+    "set a token first: export ASCENT_API_TOKEN=$(python3 -c 'import secrets; "
+    "print(secrets.token_urlsafe(32))') (several, comma-separated, or a file in "
+    "ASCENT_API_TOKEN_FILE), or pass --insecure-no-token to serve the API unauthenticated"
+)
+
+
+def _log(msg: str) -> None:
+    print(f"ascent serve: {msg}", file=sys.stderr, flush=True)
+
+
+def is_loopback(host: str) -> bool:
+    """True for 127.0.0.0/8, ::1 and localhost; False for anything else (0.0.0.0, names)."""
+    if host.lower() in LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
 
 
 def _worker_child(settings: Any, workers: int | None) -> subprocess.Popen[bytes]:
@@ -28,9 +61,69 @@ def _worker_child(settings: Any, workers: int | None) -> subprocess.Popen[bytes]
     cmd = [sys.executable, "-m", "service.cli", "worker"]
     if workers:
         cmd += ["--workers", str(workers)]
-    env = {k: v for k, v in os.environ.items() if k != "ASCENT_API_TOKEN"}  # not the worker's
+    secret = ("ASCENT_API_TOKEN", "ASCENT_API_TOKEN_FILE")  # not the worker's
+    env = {k: v for k, v in os.environ.items() if k not in secret}
     env |= {"ASCENT_DATABASE_URL": settings.url, "ASCENT_DATA_DIR": str(settings.data_dir)}
     return subprocess.Popen(cmd, env=env, preexec_fn=die_with_parent)  # noqa: PLW1509 - before threads
+
+
+def _how(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+class WorkerSupervisor:
+    """A thread that keeps one `ascent worker` child alive until `stop()`."""
+
+    def __init__(self, settings: Any, workers: int | None) -> None:
+        self.settings, self.workers = settings, workers
+        self.child: subprocess.Popen[bytes] | None = None
+        self.restarts = 0
+        self._stopping = threading.Event()
+        self._started = threading.Event()
+        self._thread = threading.Thread(target=self._supervise, name="worker-supervisor",
+                                        daemon=True)  # fmt: skip
+
+    def start(self) -> subprocess.Popen[bytes]:
+        self._thread.start()
+        self._started.wait()
+        assert self.child is not None
+        return self.child
+
+    def _supervise(self) -> None:
+        # the child is started (and stopped) from this thread: PR_SET_PDEATHSIG fires when the
+        # thread that forked it ends, so this thread outlives every child it starts
+        backoff = BACKOFF_S[0]
+        while True:
+            self.child = _worker_child(self.settings, self.workers)
+            born = time.monotonic()
+            self._started.set()
+            while self.child.poll() is None and not self._stopping.wait(0.2):
+                pass
+            if self._stopping.is_set():
+                _stop(self.child)
+                return
+            code = self.child.returncode
+            if code == 0:  # a clean stop (SIGINT/SIGTERM from the terminal): not restarted
+                _log(f"worker pid {self.child.pid} stopped")
+                self._stopping.wait()
+                return
+            if time.monotonic() - born >= HEALTHY_RUN_S:
+                backoff = BACKOFF_S[0]
+            self.restarts += 1
+            _log(f"worker pid {self.child.pid} died ({_how(code)}); restarting it in "
+                 f"{backoff:g} s (restart {self.restarts})")  # fmt: skip
+            if self._stopping.wait(backoff):
+                return
+            backoff = min(backoff * 2.0, BACKOFF_S[1])
+
+    def stop(self) -> None:
+        self._stopping.set()
+        self._thread.join(timeout=WORKER_STOP_S + 10.0)
 
 
 def _shown(url: str) -> str:
@@ -48,29 +141,58 @@ def _stop(child: subprocess.Popen[bytes]) -> None:
         child.wait()
 
 
+def _insecure_banner(host: str) -> None:
+    line = "!" * 78
+    for msg in (line, f"INSECURE: serving on {host} WITHOUT A TOKEN (--insecure-no-token):",
+                "anyone who reaches this address can submit, read and cancel campaigns.",
+                TOKEN_HOWTO.split(", or pass")[0] + ".", line):  # fmt: skip
+        logging.getLogger("ascent.api").warning(msg)
+        _log(msg)
+
+
+def _check_exposure(host: str, tokens: tuple[str, ...], insecure: bool) -> None:
+    if tokens or is_loopback(host):
+        return
+    if not insecure:
+        raise UserError(f"refusing to serve on {host} (not a loopback address) without an "
+                        f"API token: {TOKEN_HOWTO}")  # fmt: skip
+    _insecure_banner(host)
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
     """Serve the API (and the worker with --with-worker) until interrupted."""
     import uvicorn
 
     from service.api.app import create_app
+    from service.api.auth import RedactTokens
     from service.cli_campaign import _settings
 
     settings = _settings(args)
+    try:
+        tokens = settings.api_tokens
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    _check_exposure(args.host, tokens, args.insecure_no_token)
     try:
         app = create_app(settings)  # schema upgraded here, before the worker opens the database
     except sa.exc.SQLAlchemyError as exc:
         raise UserError(f"database {_shown(settings.url)}: {type(exc).__name__}: "
                         f"{str(exc).splitlines()[0]}") from None  # fmt: skip
-    child = _worker_child(settings, args.workers) if args.with_worker else None
-    auth = "token required" if settings.api_token else "no token (ASCENT_API_TOKEN unset)"
-    worker = f"; worker pid {child.pid}" if child else ""
+    supervisor = WorkerSupervisor(settings, args.workers) if args.with_worker else None
+    child = supervisor.start() if supervisor else None
+    auth = (f"{len(tokens)} token(s) accepted" if tokens
+            else "no token (ASCENT_API_TOKEN unset)")  # fmt: skip
+    worker = f"; worker pid {child.pid} (restarted if it dies)" if child else ""
     print(f"ascent: serving http://{args.host}:{args.port}/ ({auth}); database "
           f"{_shown(settings.url)}{worker}", file=sys.stderr)  # fmt: skip
+    config = uvicorn.Config(app, host=args.host, port=args.port, log_level=args.log_level)
+    for name in ("uvicorn.access", "uvicorn.error"):  # after uvicorn configured its logging
+        logging.getLogger(name).addFilter(RedactTokens())
     try:
-        uvicorn.run(app, host=args.host, port=args.port, log_level=args.log_level)
+        uvicorn.Server(config).run()
     finally:
-        if child is not None:
-            _stop(child)
+        if supervisor is not None:
+            supervisor.stop()
     return 0
 
 
@@ -82,10 +204,14 @@ def add_serve_command(subparsers: Any) -> None:
         description="Serve the HTTP API (/api/v1, docs at /api/v1/docs) and the dashboard (/). "
         "Settings from ASCENT_* variables (README); the options below override them.",
     )
-    p.add_argument("--host", default="127.0.0.1", help="address to bind (default: %(default)s)")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default: %(default)s; "
+                   "another than loopback needs ASCENT_API_TOKEN or --insecure-no-token)")  # fmt: skip
     p.add_argument("--port", type=int, default=8000, help="TCP port (default: %(default)s)")
+    p.add_argument("--insecure-no-token", action="store_true",
+                   help="serve a non-loopback address without a token (logged loudly)")  # fmt: skip
     p.add_argument("--with-worker", action="store_true",
-                   help="also run a worker (a child process) for the queued campaigns")  # fmt: skip
+                   help="also run a worker (a child process, restarted if it dies) for the "
+                   "queued campaigns")  # fmt: skip
     p.add_argument("--workers", type=positive_int,
                    help="with --with-worker: pool processes (default: CPUs)")  # fmt: skip
     p.add_argument("--database-url", "--db", dest="db", metavar="URL",

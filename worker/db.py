@@ -89,6 +89,12 @@ class Campaign(Base):
     idempotency_key: Mapped[str | None] = mapped_column(sa.String(200), unique=True)
     created_at: Mapped[datetime] = mapped_column(sa.DateTime, default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(sa.DateTime, default=utcnow)
+    # the worker samples the cases after the submit: cases_ready of n_cases exist so far;
+    # prepared_at is set once every case and run exists (runs are claimed only then)
+    cases_ready: Mapped[int] = mapped_column(sa.Integer, default=0, server_default="0")
+    prepared_at: Mapped[datetime | None] = mapped_column(sa.DateTime)
+    status_reason: Mapped[str | None] = mapped_column(sa.Text)  # why it failed, if it did
+    body_sha256: Mapped[str | None] = mapped_column(sa.String(64))  # of the idempotent submit
 
 
 class CaseRow(Base):
@@ -160,6 +166,45 @@ class Run(Base):
     velocity_i_fps: Mapped[float | None] = mapped_column(sa.Float)
     in_target_box: Mapped[bool | None] = mapped_column(sa.Boolean)
     details: Mapped[dict[str, Any] | None] = mapped_column(sa.JSON)
+
+
+class WorkerRow(Base):
+    """A live worker process: its heartbeat and what it is doing (`Worker.report_status`)."""
+
+    __tablename__ = "workers"
+
+    id: Mapped[str] = mapped_column(sa.String(200), primary_key=True)  # its lease owner id
+    started_at: Mapped[datetime] = mapped_column(sa.DateTime)
+    heartbeat_at: Mapped[datetime] = mapped_column(sa.DateTime, index=True)
+    status: Mapped[str] = mapped_column(sa.String(500), default="", server_default="")
+    status_at: Mapped[datetime] = mapped_column(sa.DateTime)
+
+
+class RunTally(Base):
+    """Run counts per (method, status) (bucket -1) and the done runs' wall-time histogram
+    per (method, "done", bucket); kept by triggers on `runs` (migration 0004)."""
+
+    __tablename__ = "run_tallies"
+
+    method: Mapped[str] = mapped_column(sa.String(64), primary_key=True)
+    status: Mapped[str] = mapped_column(sa.String(16), primary_key=True)
+    bucket: Mapped[int] = mapped_column(sa.Integer, primary_key=True, autoincrement=False)
+    n: Mapped[int] = mapped_column(sa.BigInteger)
+    wall_time_sum_s: Mapped[float] = mapped_column(sa.Float)
+
+
+class RunTallyDelta(Base):
+    """PostgreSQL: tally changes appended by the trigger, folded into `run_tallies` later."""
+
+    __tablename__ = "run_tally_deltas"
+
+    id: Mapped[int] = mapped_column(sa.BigInteger().with_variant(sa.Integer, "sqlite"),
+                                    primary_key=True)  # fmt: skip
+    method: Mapped[str] = mapped_column(sa.String(64))
+    status: Mapped[str] = mapped_column(sa.String(16))
+    bucket: Mapped[int] = mapped_column(sa.Integer)
+    n: Mapped[int] = mapped_column(sa.BigInteger)
+    wall_time_sum_s: Mapped[float] = mapped_column(sa.Float)
 
 
 def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:

@@ -1,9 +1,11 @@
 """The campaign engine: a campaign becomes runs (case x method), and a worker executes them.
 
-* `create_campaign` samples every case once (its draws depend only on (seed, index)), stores
-  the draws as typed columns and the `Case` as JSON, and queues one run per (case, method):
-  every method flies the same stored case.
-* `Worker` is the main process of a worker: it claims runs with a lease (worker.queue),
+* `worker.prepare` stores a campaign (`enqueue_campaign`: the submit) and samples its cases
+  (`prepare_step`: the worker's job; `create_campaign`: both at once) - every case once (its
+  draws depend only on (seed, index)), the draws as typed columns and the `Case` as JSON, one
+  queued run per (case, method): every method flies the same stored case.
+* `Worker` is the main process of a worker: it prepares queued campaigns (worker.prepare),
+  claims runs with a lease (worker.queue),
   submits them to its executor (worker.executors: the local process pool, or a Dask
   cluster), heartbeats the leases while they fly, and for each result writes the MCAP file
   (tmp, fsync, rename) BEFORE committing the row, which counts only if its attempt is still the
@@ -39,114 +41,26 @@ import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
 from sim_core.case import Case
-from sim_core.dispersions import SampledCase, sample_case, survey_cases
 from worker import queue
 from worker.campaign import CampaignDefinition
-from worker.db import (
-    DRAW_COLUMNS,
-    SUMMARY_COLUMNS,
-    Campaign,
-    CampaignStatus,
-    CaseRow,
-    Run,
-    RunStatus,
-    utcnow,
-)
+from worker.db import SUMMARY_COLUMNS, Campaign, Run, RunStatus
 from worker.executors import BROKEN, LOST, Executor, make_executor
 from worker.faults import fault_point
+from worker.heartbeat import Heartbeat
 from worker.methods import MethodSettings, RunFailed, run_method
+from worker.prepare import (  # noqa: F401 - the campaign API, re-exported
+    campaign_for_key,
+    create_campaign,
+    prepare_step,
+    resolve_settings,
+    sampled_cases,
+    unprepared_campaigns,
+)
 
 ProgressFn = Callable[[], None]
 
 
-# --- campaigns ---------------------------------------------------------------------------------
-def sampled_cases(d: CampaignDefinition) -> list[SampledCase]:
-    """The campaign's cases: the survey's, or `cases` draws from (seed, index)."""
-    if d.kind == "survey":
-        return survey_cases(d.dispersions)
-    return [sample_case(d.dispersions, d.seed, i, d.cases) for i in range(d.cases)]
-
-
-def _finite_or_none(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
-
-
-def campaign_for_key(engine: Engine, idempotency_key: str) -> Any:
-    """(id, status) of the campaign a submit with this idempotency key created, or None."""
-    with engine.begin() as conn:
-        return conn.execute(
-            sa.select(Campaign.id, Campaign.status)
-            .where(Campaign.idempotency_key == idempotency_key)
-        ).first()  # fmt: skip
-
-
-def create_campaign(engine: Engine, d: CampaignDefinition,
-                    idempotency_key: str | None = None) -> int:  # fmt: skip
-    """Store a campaign, its cases and its queued runs; returns the campaign id. With an
-    idempotency key already used, the existing campaign's id is returned instead."""
-    if idempotency_key is not None:
-        found = campaign_for_key(engine, idempotency_key)
-        if found is not None:
-            return int(found.id)
-    d = resolve_settings(d)
-    cases = sampled_cases(d)
-    now = utcnow()
-    try:
-        cid = _insert_campaign(engine, d, cases, idempotency_key, now)
-    except sa.exc.IntegrityError:
-        if idempotency_key is None:
-            raise
-        return create_campaign(engine, d, idempotency_key)  # a concurrent submit won
-    return int(cid)
-
-
-def _insert_campaign(engine: Engine, d: CampaignDefinition, cases: list[SampledCase],
-                     idempotency_key: str | None, now: Any) -> int:  # fmt: skip
-    with engine.begin() as conn:
-        cid = conn.execute(
-            sa.insert(Campaign).values(
-                name=d.name, kind=d.kind, seed=d.seed, n_cases=len(cases),
-                definition=d.model_dump(mode="json"), status=CampaignStatus.QUEUED.value,
-                idempotency_key=idempotency_key, created_at=now, updated_at=now,
-            ).returning(Campaign.id)
-        ).scalar_one()  # fmt: skip
-        case_rows = []
-        for sc in cases:
-            draws = {k: float(v) for k, v in sc.draws.items()}
-            row: dict[str, Any] = {"campaign_id": cid, "case_index": sc.index}
-            row.update({k: _finite_or_none(draws.get(k)) for k in DRAW_COLUMNS})
-            row["draws"] = {k: _finite_or_none(v) for k, v in draws.items()}
-            row["case"] = sc.case.model_dump(mode="json")
-            case_rows.append(row)
-        conn.execute(sa.insert(CaseRow), case_rows)
-        conn.execute(
-            sa.insert(Run),
-            [{"campaign_id": cid, "case_index": sc.index, "method": m,
-              "status": RunStatus.QUEUED.value, "attempt": 0, "deaths": 0, "errors": 0}
-             for sc in cases for m in d.methods],
-        )  # fmt: skip
-    return int(cid)
-
-
-def resolve_settings(d: CampaignDefinition) -> CampaignDefinition:
-    """Store the open-loop alpha table and MECO velocity the campaign flies: by default the
-    nominal optimum's, solved once here rather than in every pool process (and again after
-    every pool rebuild); the stored definition then says exactly what was flown."""
-    s = d.settings
-    if "openloop" not in d.methods or (s.alpha_table_deg and s.meco_velocity_fps):
-        return d
-    from sim_core.optimize import nominal_optimum
-
-    nom = nominal_optimum().controls  # the same call as run_openloop's default
-    settings = s.model_copy(update={
-        "alpha_table_deg": s.alpha_table_deg or tuple(nom.alpha_table_deg),
-        "meco_velocity_fps": s.meco_velocity_fps or float(nom.meco_velocity_fps),
-    })  # fmt: skip
-    return d.model_copy(update={"settings": settings})
-
-
+# --- campaigns (stored and prepared in worker.prepare) -------------------------------------------
 def load_definition(engine: Engine, campaign_id: int) -> CampaignDefinition:
     with engine.begin() as conn:
         raw = conn.execute(
@@ -228,6 +142,12 @@ def execute_run(method: str, case_json: dict[str, Any], settings_json: dict[str,
     }
 
 
+def _finite_or_none(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
 def _nan(_: str) -> None:
     return None
 
@@ -281,6 +201,21 @@ class Worker:
         self._cases: dict[tuple[int, int], dict[str, Any]] = {}
         self._isolate = 0  # runs to fly one at a time after a pool break
         self._stop = False
+        self._heartbeat = Heartbeat(engine, self.owner, self._log)
+        self._status: str | None = None
+
+    def report_status(self, text: str) -> None:
+        """What this worker is doing, e.g. "idle", "sampling campaign 3: 200 of 1000 cases",
+        "preparing compiled code (3 of 7): pc_predict": stored with its heartbeat (the API's
+        /healthz and the dashboard show it) and logged when it changes."""
+        if text == self._status:
+            return
+        self._status = text
+        self._log(f"status: {text}")
+        try:
+            self._heartbeat.status(text)
+        except sa.exc.SQLAlchemyError as exc:  # the status is a report, never a failure
+            self._log(f"status not stored: {type(exc).__name__}")
 
     # -- lifecycle
     def stop(self) -> None:
@@ -294,25 +229,34 @@ class Worker:
     def run(self, campaign_id: int | None = None, once: bool = True,
             on_progress: ProgressFn | None = None) -> WorkerStats:  # fmt: skip
         """Process queued runs (of `campaign_id`, or of any campaign) until stopped; with
-        `once`, return when no run is queued or running any more."""
-        self.executor.start()  # processes up (and warm) before claims
+        `once`, return when no run is queued or running any more (and every campaign's cases
+        exist)."""
+        self._heartbeat.start()
         next_maint = 0.0
         try:
+            self.report_status(f"starting the {self.executor.name} executor")
+            self.executor.start()  # processes up (and warm) before claims
             while not self._stop:
                 now = time.monotonic()
                 if now >= next_maint:
                     self._maintain()
                     next_maint = now + min(self.lease_s / 3.0, 5.0)
+                preparing = self._prepare(campaign_id)
                 cap = (1 if self._isolate > 0 else self.executor.slots) - len(self._inflight)
                 if cap > 0:
                     for c in queue.claim_runs(self.engine, self.owner, cap, self.lease_s,
                                               campaign_id):  # fmt: skip
                         self._submit(c)
                 if not self._inflight:
+                    if preparing:
+                        continue
                     if once and queue.pending_count(self.engine, campaign_id) == 0:
                         break
+                    self.report_status("idle")
                     time.sleep(self.poll_s)
                     continue
+                if not preparing:
+                    self.report_status("flying runs")
                 done, _ = wait(list(self._inflight), timeout=0.2, return_when=FIRST_COMPLETED)
                 for fut in done:
                     if fut in self._inflight:
@@ -325,8 +269,19 @@ class Worker:
                     self._handle_break(None)
         finally:
             self._shutdown()
+            self._heartbeat.stop()
         self._complete()
         return self.stats
+
+    def _prepare(self, campaign_id: int | None) -> bool:
+        """One preparation step (settings, or a chunk of cases) of the oldest campaign whose
+        cases are not all sampled; False when there is none."""
+        for cid in unprepared_campaigns(self.engine, campaign_id):
+            did = prepare_step(self.engine, cid)
+            if did is not None:
+                self.report_status(did)
+                return True
+        return False
 
     def _complete(self) -> None:
         for cid in queue.complete_campaigns(self.engine):

@@ -98,7 +98,8 @@ def claim_runs(engine: Engine, owner: str, limit: int, lease_s: float,
                 Run.errors,
             )  # fmt: skip
             .join(Campaign, Campaign.id == Run.campaign_id)
-            .where(Run.status == RunStatus.QUEUED.value, Campaign.status.in_(ACTIVE_CAMPAIGNS))
+            .where(Run.status == RunStatus.QUEUED.value, Campaign.status.in_(ACTIVE_CAMPAIGNS),
+                   Campaign.prepared_at.is_not(None))  # every case sampled (worker.prepare)
             .order_by(Run.deaths.desc(), Run.campaign_id, Run.id)
             .limit(limit)
             .with_for_update(skip_locked=True, of=Run)
@@ -319,11 +320,27 @@ def pending_count(engine: Engine, campaign_id: int | None = None) -> int:
         return int(conn.execute(q).scalar_one())
 
 
+def work_waiting(engine: Engine) -> bool:
+    """True if a run waits for a worker or an active campaign's cases are not all sampled
+    (two indexed EXISTS queries: cheap however many runs are stored)."""
+    queued_run = (
+        sa.select(Run.id).join(Campaign, Campaign.id == Run.campaign_id)
+        .where(Run.status == RunStatus.QUEUED.value, Campaign.status.in_(ACTIVE_CAMPAIGNS))
+        .limit(1)
+    )  # fmt: skip
+    unprepared = sa.select(Campaign.id).where(Campaign.status.in_(ACTIVE_CAMPAIGNS),
+                                              Campaign.prepared_at.is_(None)).limit(1)  # fmt: skip
+    with engine.begin() as conn:
+        return (conn.execute(queued_run).first() is not None
+                or conn.execute(unprepared).first() is not None)  # fmt: skip
+
+
 def complete_campaigns(engine: Engine, campaign_ids: set[int] | None = None) -> list[int]:
     """Mark active campaigns whose runs are all terminal as done; returns their ids."""
     finished: list[int] = []
     with engine.begin() as conn:
-        q = sa.select(Campaign.id).where(Campaign.status.in_(ACTIVE_CAMPAIGNS))
+        q = sa.select(Campaign.id).where(Campaign.status.in_(ACTIVE_CAMPAIGNS),
+                                         Campaign.prepared_at.is_not(None))  # fmt: skip
         if campaign_ids is not None:
             q = q.where(Campaign.id.in_(campaign_ids))
         for (cid,) in conn.execute(q).all():

@@ -1,7 +1,9 @@
 """The app factory: `create_app(settings)` -> the FastAPI app of `ascent serve`.
 
-Routes under /api/v1 (OpenAPI at /api/v1/openapi.json, docs at /api/v1/docs), health at
-/healthz and /api/v1/healthz, Prometheus metrics at /metrics, the dashboard at /. The schema
+Routes under /api/v1 (OpenAPI at /api/v1/openapi.json, docs at /api/v1/docs and
+/api/v1/redoc: service.api.docs, no CDN), health at /healthz and /api/v1/healthz (the
+database, and the workers' heartbeats), Prometheus metrics at /metrics, the dashboard at /. The
+schema
 is brought to head (Alembic) before the first request. Middleware, outermost first: bearer
 auth (service.api.auth), the body limit (service.api.limits). Errors are JSON
 `{"detail": ...}`; a refused body is a 422 whose `detail` lists each error with the field in
@@ -19,12 +21,15 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse
 
-from service.api import deps, export, metrics, routes_campaigns, routes_runs
+from service.api import deps, docs, export, metrics, routes_campaigns, routes_runs
 from service.api.auth import BearerAuth
 from service.api.limits import BodyLimit
+from service.api.ratelimit import TokenBuckets
 from service.api.schemas import Health
 from worker.config import Settings
 from worker.db import make_engine, upgrade_schema
+from worker.heartbeat import workers
+from worker.queue import work_waiting
 
 API_PREFIX = "/api/v1"
 log = logging.getLogger("ascent.api")
@@ -32,15 +37,29 @@ health_router = APIRouter(tags=["health"])
 
 
 @health_router.get("/healthz", response_model=Health,
-                   responses={503: {"description": "database unreachable"}})  # fmt: skip
-def healthz(eng: deps.EngineDep) -> Any:
-    """Liveness and database reachability (never needs a token)."""
+                   responses={503: {"model": Health, "description": "database unreachable, or "
+                                    "work waiting and no live worker"}})  # fmt: skip
+def healthz(eng: deps.EngineDep, st: deps.SettingsDep) -> Any:
+    """Database reachability and the workers' heartbeats (never needs a token): 503 when the
+    database is unreachable, or when runs wait (or cases are to be sampled) and no worker has
+    heart-beaten for ASCENT_WORKER_STALE_S."""
     try:
-        with eng.connect() as conn:
-            conn.execute(sa.text("SELECT 1"))
+        waiting = work_waiting(eng)
+        seen = workers(eng, st.worker_stale_s)
     except sa.exc.SQLAlchemyError as exc:
-        return JSONResponse({"status": "error", "database": type(exc).__name__}, 503)
-    return {"status": "ok", "database": "ok"}
+        return JSONResponse({"status": "error", "database": type(exc).__name__,
+                             "work_waiting": None, "worker": None,
+                             "detail": "database unreachable"}, 503)  # fmt: skip
+    alive = [w for w in seen if w.alive]
+    worker = {"alive": len(alive), "heartbeat_age_s": seen[0].heartbeat_age_s if seen else None,
+              "status": alive[0].status if alive else None,
+              "statuses": [w.status for w in alive]}  # fmt: skip
+    body = {"status": "ok", "database": "ok", "work_waiting": waiting, "worker": worker}
+    if waiting and not alive:
+        detail = (f"no worker running: none has heart-beaten for {st.worker_stale_s:g} s "
+                  "(ASCENT_WORKER_STALE_S) while work waits")  # fmt: skip
+        return JSONResponse(body | {"status": "error", "detail": detail}, 503)
+    return body
 
 
 async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
@@ -85,13 +104,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         version="1",
         description="Monte Carlo campaigns of launch-vehicle ascent guidance (thesis methods).",
         openapi_url=f"{API_PREFIX}/openapi.json",
-        docs_url=f"{API_PREFIX}/docs",
+        docs_url=None,  # service.api.docs: the same pages with their assets served here
         redoc_url=None,
-        swagger_ui_oauth2_redirect_url=f"{API_PREFIX}/docs/oauth2-redirect",
         lifespan=lifespan,
     )
     app.state.settings = settings
     app.state.engine = engine
+    rate = settings.submit_rate_per_min
+    app.state.submit_buckets = TokenBuckets(rate) if rate > 0 else None
+    docs.add_docs(app, API_PREFIX)
     app.state.metrics = metrics.registry(engine)
     app.include_router(health_router)
     app.include_router(health_router, prefix=API_PREFIX)
@@ -102,6 +123,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(Exception, _unexpected)
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
-    app.add_middleware(BearerAuth, token=settings.api_token)  # outermost: before any body
+    app.add_middleware(BearerAuth, tokens=settings.api_tokens)  # outermost: before any body
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
     return app

@@ -1,5 +1,7 @@
 """Prometheus metrics at /metrics, read from the database at each scrape (the worker may be
-another process: the database is the one place that knows every run).
+another process: the database is the one place that knows every run). The run figures come
+from the tallies the database keeps as runs change (worker.tallies, triggers of migration
+0004): a scrape reads a few rows per method, however many runs are stored.
 
 * `ascent_runs_done_total{method}`, `ascent_runs_failed_total{method}` (failed or timeout)
 * `ascent_runs_in_flight{method}` (running), `ascent_runs_queued{method}`
@@ -18,10 +20,10 @@ from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily, Histo
 from prometheus_client.metrics_core import Metric
 from sqlalchemy.engine import Engine
 
-from worker.db import Campaign, CampaignStatus, Run, RunStatus
+from worker.db import Campaign, CampaignStatus, RunStatus
+from worker.tallies import DURATION_BUCKETS_S, read_tallies
 
 router = APIRouter(tags=["health"])
-DURATION_BUCKETS_S = (0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0, 60.0, 120.0, 300.0, 600.0)
 
 
 class StoreCollector:
@@ -31,22 +33,11 @@ class StoreCollector:
         self.engine = engine
 
     def collect(self) -> Iterator[Metric]:
-        wall = Run.wall_time_s
+        tallies = read_tallies(self.engine)
         with self.engine.begin() as conn:
-            by_status = conn.execute(
-                sa.select(Run.method, Run.status, sa.func.count()).group_by(Run.method, Run.status)
-            ).all()
-            buckets = [sa.func.sum(sa.case((wall <= b, 1), else_=0)) for b in DURATION_BUCKETS_S]
-            durations = conn.execute(
-                sa.select(Run.method, sa.func.count(), sa.func.sum(wall), *buckets)
-                .where(Run.status == RunStatus.DONE.value, wall.is_not(None))
-                .group_by(Run.method)
-            ).all()  # fmt: skip
             per_status = sa.select(Campaign.status, sa.func.count()).group_by(Campaign.status)
             campaigns = {s: n for s, n in conn.execute(per_status).all()}
-        per: dict[str, dict[str, int]] = {}
-        for method, status, n in by_status:
-            per.setdefault(method, {})[status] = int(n)
+        per = {m: t.by_status for m, t in tallies.items()}
         done = CounterMetricFamily("ascent_runs_done", "runs finished with a result",
                                    labels=["method"])  # fmt: skip
         failed = CounterMetricFamily("ascent_runs_failed", "runs failed or timed out",
@@ -62,9 +53,12 @@ class StoreCollector:
             queued.add_metric([method], c.get(RunStatus.QUEUED.value, 0))
         hist = HistogramMetricFamily("ascent_run_duration_seconds",
                                      "wall time of done runs [s]", labels=["method"])  # fmt: skip
-        for method, n, total, *cum in durations:
-            pairs = [(str(b), int(k or 0)) for b, k in zip(DURATION_BUCKETS_S, cum, strict=True)]
-            hist.add_metric([method], [*pairs, ("+Inf", int(n))], float(total or 0.0))
+        for method, t in sorted(tallies.items()):
+            if not any(t.buckets):
+                continue
+            cum = [sum(t.buckets[: i + 1]) for i in range(len(DURATION_BUCKETS_S))]
+            pairs = [(str(b), k) for b, k in zip(DURATION_BUCKETS_S, cum, strict=True)]
+            hist.add_metric([method], [*pairs, ("+Inf", sum(t.buckets))], t.wall_time_sum_s)
         camp = GaugeMetricFamily("ascent_campaigns", "campaigns by status", labels=["status"])
         for s in CampaignStatus:
             camp.add_metric([s.value], int(campaigns.get(s.value, 0)))

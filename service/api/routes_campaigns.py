@@ -5,12 +5,13 @@ from datetime import datetime
 from typing import Annotated, Any, cast
 
 import sqlalchemy as sa
-from fastapi import APIRouter, Header, HTTPException, Query, Response
+from fastapi import APIRouter, Depends, Header, HTTPException, Query, Response
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 from sqlalchemy.engine import Engine
 
 from service.api import deps
+from service.api.ratelimit import RATE_LIMITED, submit_rate_limit
 from service.api.schemas import (
     CampaignCreated,
     CampaignLinks,
@@ -25,7 +26,7 @@ from worker import queue
 from worker.campaign import PRESETS, CampaignDefinition, make_definition
 from worker.config import Settings
 from worker.db import Campaign, Run, RunStatus, utcnow
-from worker.engine import campaign_for_key, create_campaign
+from worker.prepare import body_sha256, check_first_case, enqueue_campaign
 from worker.progress import eta_s, finished, method_counts
 from worker.stats import THESIS_FIGURES, method_stats
 
@@ -36,7 +37,9 @@ NOT_FOUND: dict[int | str, dict[str, Any]] = {
 IdempotencyKey = Annotated[
     str | None,
     Header(max_length=200, pattern=r"^[\x21-\x7e]+$",
-           description="a retried submit with the same key returns the same campaign"),
+           description="a retried submit with the same key and body returns the same "
+           "campaign (200); the same key with another body is a 422 (IETF Idempotency-Key "
+           "draft); keys are forgotten after ASCENT_IDEMPOTENCY_TTL_S"),
 ]  # fmt: skip
 
 
@@ -75,9 +78,14 @@ def campaign_out(eng: Engine, row: Any) -> CampaignOut:
     end: datetime = utcnow() if active or last is None else last
     elapsed = max(0.0, (end - first).total_seconds()) if first is not None else 0.0
     remaining = sum(c.get("queued", 0) + c.get("running", 0) for c in counts.values())
+    sampling = active and row.prepared_at is None
+    if sampling:  # the runs of the cases not sampled yet count too
+        total = row.n_cases * len(methods)
+        remaining = total - fin
     return CampaignOut(
         id=row.id, name=row.name, kind=row.kind, seed=row.seed, n_cases=row.n_cases,
-        status=row.status, methods=methods, created_at=deps.utc(row.created_at),
+        status=row.status, methods=methods, cases_ready=row.cases_ready, sampling=sampling,
+        status_reason=row.status_reason, created_at=deps.utc(row.created_at),
         updated_at=deps.utc(row.updated_at), definition=row.definition,
         counts={m: counts.get(m, {}) for m in methods},
         progress={"runs_total": total, "runs_finished": fin,
@@ -116,10 +124,20 @@ def presets() -> dict[str, dict[str, Any]]:
     }
 
 
+def _key_reused(key: str) -> Exception:
+    return RequestValidationError([{
+        "loc": ("header", "idempotency-key"), "type": "idempotency_key_reused",
+        "msg": f"Idempotency-Key {key!r} was already used with a different request body; "
+               "use a new key for a new campaign",
+    }])  # fmt: skip
+
+
 @router.post(
     "/campaigns", status_code=201, response_model=CampaignCreated,
     responses={200: {"model": CampaignCreated, "description": "a retried submit (same key)"},
-               413: {"model": ErrorOut, "description": "body over ASCENT_MAX_BODY_BYTES"}},
+               413: {"model": ErrorOut, "description": "body over ASCENT_MAX_BODY_BYTES"},
+               429: RATE_LIMITED},
+    dependencies=[Depends(submit_rate_limit)],
 )  # fmt: skip
 def submit_campaign(
     body: CampaignSubmit,
@@ -128,13 +146,10 @@ def submit_campaign(
     st: deps.SettingsDep,
     idempotency_key: IdempotencyKey = None,
 ) -> CampaignCreated:
-    """Queue a campaign: the fields given over the preset (default: thesis). With an
-    `Idempotency-Key` already used, the campaign it created is returned (200)."""
-    if idempotency_key is not None:
-        found = campaign_for_key(eng, idempotency_key)
-        if found is not None:
-            response.status_code = 200
-            return CampaignCreated(id=found.id, status=found.status, links=links(found.id))
+    """Queue a campaign: the fields given over the preset (default: thesis). It answers at once:
+    a worker samples the cases (the campaign is `queued`, `sampling`, until they all exist).
+    With an `Idempotency-Key` already used with the same body, the campaign it created is
+    returned (200); with another body, 422 naming the key."""
     given = {k: getattr(body, k) for k in body.model_fields_set if k != "preset"}
     if given and "name" not in given:
         given["name"] = ""  # another campaign than the preset's: not named after it
@@ -144,12 +159,18 @@ def submit_campaign(
         raise _body_error(exc, ("body",), "") from None
     _case_limit_error(d, st)
     try:
-        cid = create_campaign(eng, d, idempotency_key)
+        check_first_case(d)
     except ValidationError as exc:  # a draw outside its Case field's range
         raise _body_error(exc, ("body", "dispersions"), "a draw is out of range: ") from None
     except ValueError as exc:  # e.g. an atmosphere dispersion whose tables are not finite
         raise HTTPException(422, f"field dispersions: draws give an invalid case: {exc}") from None
-    return CampaignCreated(id=cid, status="queued", links=links(cid))
+    found, created = enqueue_campaign(eng, d, idempotency_key, st.idempotency_ttl_s)
+    if not created:
+        assert idempotency_key is not None
+        if found.body_sha256 is not None and found.body_sha256 != body_sha256(d):
+            raise _key_reused(idempotency_key)
+        response.status_code = 200  # (a campaign from before 0004 has no hash: a replay)
+    return CampaignCreated(id=found.id, status=found.status, links=links(found.id))
 
 
 @router.get("/campaigns", response_model=CampaignPage)

@@ -74,6 +74,9 @@ class CampaignOut(BaseModel):
     n_cases: int
     status: CampaignStatusName
     methods: list[str]
+    cases_ready: int = Field(description="cases sampled so far (of n_cases)")
+    sampling: bool = Field(description="a worker is still sampling the cases (status queued)")
+    status_reason: str | None = Field(description="why the campaign failed, if it did")
     created_at: datetime
     updated_at: datetime
     definition: dict[str, Any]
@@ -167,9 +170,21 @@ class StatsOut(BaseModel):
     thesis: dict[str, str] = Field(description="the thesis' chapter 5 figures per method")
 
 
+class WorkerHealth(BaseModel):
+    alive: int = Field(description="workers whose heartbeat is younger than "
+                       "ASCENT_WORKER_STALE_S (and whose process exists, on this host)")
+    heartbeat_age_s: float | None = Field(description="age of the freshest heartbeat; null: "
+                                          "no worker has reported")
+    status: str | None = Field(description="what the freshest live worker is doing")
+    statuses: list[str] = Field(description="every live worker's status")
+
+
 class Health(BaseModel):
-    status: Literal["ok"]
-    database: Literal["ok"]
+    status: Literal["ok", "error"]
+    database: str
+    work_waiting: bool | None = Field(description="runs queued or cases being sampled")
+    worker: WorkerHealth | None
+    detail: str | None = None
 
 
 class ErrorOut(BaseModel):

@@ -23,3 +23,14 @@ def wait_final(client: httpx.Client, campaign_id: int, timeout_s: float = 120.0)
             return dict(c)
         assert time.monotonic() < t_end, f"campaign {campaign_id} still {c['status']}: {c}"
         time.sleep(0.2)
+
+
+def prepare(client: Any) -> None:
+    """Sample the cases of every queued campaign of an in-process app, as its worker would
+    (worker.prepare): submits leave that to the worker, and these tests run none."""
+    from worker.prepare import prepare_step, unprepared_campaigns
+
+    eng = client.app.state.engine
+    for cid in unprepared_campaigns(eng):
+        while prepare_step(eng, cid) is not None:
+            pass

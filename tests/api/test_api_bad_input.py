@@ -5,7 +5,7 @@ never a 5xx, and nothing stored changes; path tricks in any id of the download r
 import json
 
 import pytest
-from apilib import fast_body
+from apilib import fast_body, prepare
 
 SUBMIT = "/api/v1/campaigns"
 
@@ -114,6 +114,7 @@ def test_bad_idempotency_keys_are_422(client):
 
 def test_unknown_ids_are_404_naming_them(client):
     assert client.post(SUBMIT, json=fast_body()).status_code == 201
+    prepare(client)
     for path, words in [
         ("/api/v1/campaigns/17", "no campaign 17"),
         ("/api/v1/campaigns/17/stats", "no campaign 17"),

@@ -63,13 +63,30 @@ def test_the_right_token_passes(secured):
 
 
 def test_query_token_sets_the_cookie_for_the_page(secured):
-    r = secured.get("/api/v1/presets", params={"token": TOKEN})
-    assert r.status_code == 200
-    assert f"ascent_token={TOKEN}" in r.headers["set-cookie"]
-    assert "HttpOnly" in r.headers["set-cookie"]
+    # the token in the URL is exchanged for the cookie by a redirect to the URL without it
+    r = secured.get("/api/v1/campaigns", params={"token": TOKEN, "limit": 3})
+    assert r.status_code == 200 and r.json()["limit"] == 3
+    (first,) = r.history
+    assert first.status_code == 303 and first.headers["location"] == "/api/v1/campaigns?limit=3"
+    assert f"ascent_token={TOKEN}" in first.headers["set-cookie"]
+    assert "HttpOnly" in first.headers["set-cookie"]
+    assert "token" not in str(r.url)
     secured.cookies.clear()
     r = secured.post("/api/v1/campaigns?token=" + TOKEN, json=fast_body())
     assert r.status_code == 401  # on a GET only
+
+
+def test_several_tokens_rotation(make_client, tmp_path):
+    """ASCENT_API_TOKEN comma-separated and ASCENT_API_TOKEN_FILE: every token passes."""
+    path = tmp_path / "tokens"
+    path.write_text("from-file-1\n\nfrom-file-2\n")
+    c = make_client(api_token="old-one, new-one", api_token_file=path)
+    for tok in ("old-one", "new-one", "from-file-1", "from-file-2"):
+        ok = c.get("/api/v1/campaigns", headers={"Authorization": f"Bearer {tok}"})
+        assert ok.status_code == 200, tok
+    for bad in ("old-one, new-one", "old-one,new-one", "", "from-file-3"):
+        r = c.get("/api/v1/campaigns", headers={"Authorization": f"Bearer {bad}"})
+        assert r.status_code == 401, bad
 
 
 def test_without_a_token_configured_no_auth_is_asked(client):

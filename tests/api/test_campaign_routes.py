@@ -1,7 +1,8 @@
-"""The campaign routes in-process (no worker: runs stay queued): the submitted definition over
-the thesis preset, paging and filters, cancel of a queued campaign, presets."""
+"""The campaign routes in-process (no worker: runs stay queued; `prepare` samples the cases as
+the worker would): the submitted definition over the thesis preset, the honest state before the
+cases exist, paging and filters, cancel of a queued campaign, presets."""
 
-from apilib import fast_body
+from apilib import fast_body, prepare
 
 from worker.campaign import PRESETS
 from worker.db import DRAW_COLUMNS
@@ -10,7 +11,14 @@ from worker.db import DRAW_COLUMNS
 def test_submit_overrides_the_thesis_preset(client):
     r = client.post("/api/v1/campaigns", json=fast_body(cases=4, seed=5))
     assert r.status_code == 201
+    before = client.get(r.json()["links"]["self"]).json()  # the worker has not sampled yet
+    assert (before["status"], before["sampling"], before["cases_ready"]) == ("queued", True, 0)
+    assert before["n_cases"] == 4 and before["counts"] == {"openloop": {
+        "queued": 0, "running": 0, "done": 0, "failed": 0, "timeout": 0, "cancelled": 0}}
+    assert before["progress"]["runs_total"] == 4 and before["progress"]["runs_finished"] == 0
+    prepare(client)
     camp = client.get(r.json()["links"]["self"]).json()
+    assert (camp["sampling"], camp["cases_ready"]) == (False, 4)
     d = camp["definition"]
     assert (d["cases"], d["seed"], d["methods"]) == (4, 5, ["openloop"])
     assert d["name"] == "" and d["kind"] == "dispersion"  # a modified preset is not "thesis"
@@ -27,6 +35,7 @@ def test_submit_overrides_the_thesis_preset(client):
 
 def test_cases_paging_and_filters(client):
     cid = client.post("/api/v1/campaigns", json=fast_body(cases=7)).json()["id"]
+    prepare(client)
     page = client.get(f"/api/v1/campaigns/{cid}/cases", params={"limit": 3, "offset": 3}).json()
     assert page["total"] == 7 and [x["case_index"] for x in page["items"]] == [3, 4, 5]
     item = page["items"][0]
@@ -47,6 +56,7 @@ def test_cases_paging_and_filters(client):
 def test_cancel_a_queued_campaign(client):
     keep = client.post("/api/v1/campaigns", json=fast_body(cases=2)).json()["id"]
     cid = client.post("/api/v1/campaigns", json=fast_body(cases=5)).json()["id"]
+    prepare(client)
     r = client.post(f"/api/v1/campaigns/{cid}/cancel")
     assert r.status_code == 200 and r.json()["status"] == "cancelled"
     assert r.json()["counts"]["openloop"]["cancelled"] == 5

@@ -35,7 +35,9 @@ const state = {
 function renderHeader(c) {
   document.title = `ascent · campaign ${c.id}`;
   replace(document.getElementById("c-title"), `Campaign ${c.id}`, c.name ? ` · ${c.name}` : "");
-  replace(document.getElementById("c-status"), badge(c.status));
+  replace(document.getElementById("c-status"), badge(c.status),
+    c.sampling ? el("span", { class: "small muted" }, ` sampling cases: ${fmtInt(c.cases_ready)} of ${fmtInt(c.n_cases)}`) : "",
+    c.status_reason ? el("span", { class: "small" }, ` ${c.status_reason}`) : "");
   const p = c.progress || {};
   const meta = [
     ["kind", c.kind],

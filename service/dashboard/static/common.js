@@ -152,3 +152,35 @@ function fieldOf(d) {
   }
   return "";
 }
+
+// The workers' state, from /healthz, in the page header: "no worker running" when no worker
+// has a fresh heartbeat, else what a worker is doing when it is not just idle (e.g. sampling
+// a campaign's cases, preparing compiled code). Refreshed every 5 s.
+async function showWorkerStatus() {
+  const box = document.getElementById("worker-status");
+  if (!box) return;
+  let health = null;
+  try {
+    const response = await fetch("/healthz", { credentials: "same-origin" });
+    health = await response.json();
+  } catch (_) {
+    health = null;
+  }
+  const worker = health && health.worker;
+  let text = "";
+  let warn = false;
+  if (!health) {
+    text = "server unreachable";
+    warn = true;
+  } else if (!worker || worker.alive === 0) {
+    text = health.work_waiting ? "no worker running: queued runs wait" : "no worker running";
+    warn = true;
+  } else {
+    const busy = (worker.statuses || []).filter((s) => s && s !== "idle");
+    text = busy.length ? `worker: ${busy.join("; ")}` : "";
+  }
+  box.textContent = text;
+  box.className = warn ? "worker-status warn" : "worker-status";
+}
+showWorkerStatus();
+setInterval(showWorkerStatus, 5000);

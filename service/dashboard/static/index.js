@@ -18,8 +18,9 @@ function progressCell(c) {
   for (const per of Object.values(c.counts || {})) {
     for (const [k, n] of Object.entries(per)) counts[k] = (counts[k] || 0) + n;
   }
-  return el("td", {}, stateBar(counts), el("div", { class: "small muted" },
-    isNum(p.fraction) ? `${fmt(100 * p.fraction, 1)} %` : ""));
+  const note = c.sampling ? `sampling cases: ${c.cases_ready} of ${c.n_cases}`
+    : isNum(p.fraction) ? `${fmt(100 * p.fraction, 1)} %` : "";
+  return el("td", {}, stateBar(counts), el("div", { class: "small muted" }, note));
 }
 
 async function loadList() {

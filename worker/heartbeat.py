@@ -1,0 +1,93 @@
+"""Workers' heartbeats in the `workers` table: each worker process keeps its row fresh from a
+background thread (so a long step of its main loop, e.g. sampling a large campaign, does not
+make it look dead) and stores what it is doing (`status`, from `Worker.report_status`).
+
+A worker is alive when its heartbeat is younger than `stale_s` and, when it runs on this host,
+its process still exists (a SIGKILLed worker is seen at once, not after `stale_s`).
+"""
+
+import contextlib
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import datetime, timedelta
+
+import sqlalchemy as sa
+from sqlalchemy.engine import Engine
+
+from worker.db import WorkerRow, utcnow
+from worker.queue import owner_is_dead
+
+HEARTBEAT_S = 2.0  # interval of the heartbeat thread [s]
+FORGET_S = 3600.0  # rows of workers silent this long are deleted by the next worker [s]
+
+
+class Heartbeat:
+    """The row of worker `owner`: `start()` inserts it and starts the thread, `status(text)`
+    stores a new status, `stop()` ends the thread and deletes the row."""
+
+    def __init__(self, engine: Engine, owner: str, log: Callable[[str], None] | None = None) -> None:
+        self.engine, self.owner = engine, owner
+        self._log = log
+        self._stopped = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.text = "starting"
+
+    def start(self) -> None:
+        now = utcnow()
+        with self.engine.begin() as conn:
+            conn.execute(sa.delete(WorkerRow).where(
+                WorkerRow.heartbeat_at < now - timedelta(seconds=FORGET_S)))  # fmt: skip
+            conn.execute(sa.delete(WorkerRow).where(WorkerRow.id == self.owner))
+            conn.execute(sa.insert(WorkerRow).values(id=self.owner, started_at=now,
+                                                     heartbeat_at=now, status=self.text,
+                                                     status_at=now))  # fmt: skip
+        self._thread = threading.Thread(target=self._beat, name="ascent-heartbeat", daemon=True)
+        self._thread.start()
+
+    def status(self, text: str) -> None:
+        self.text = text[:500]
+        now = utcnow()
+        with self.engine.begin() as conn:
+            conn.execute(sa.update(WorkerRow).where(WorkerRow.id == self.owner)
+                         .values(status=self.text, status_at=now, heartbeat_at=now))  # fmt: skip
+
+    def _beat(self) -> None:
+        while not self._stopped.wait(HEARTBEAT_S):
+            try:
+                with self.engine.begin() as conn:
+                    conn.execute(sa.update(WorkerRow).where(WorkerRow.id == self.owner)
+                                 .values(heartbeat_at=utcnow()))  # fmt: skip
+            except sa.exc.SQLAlchemyError as exc:  # the database away: try again next beat
+                if self._log:
+                    self._log(f"heartbeat not stored: {type(exc).__name__}")
+
+    def stop(self) -> None:
+        self._stopped.set()
+        if self._thread is not None:
+            self._thread.join(timeout=10.0)
+        with contextlib.suppress(sa.exc.SQLAlchemyError), self.engine.begin() as conn:
+            conn.execute(sa.delete(WorkerRow).where(WorkerRow.id == self.owner))
+
+
+@dataclass(frozen=True)
+class WorkerView:
+    id: str
+    heartbeat_age_s: float
+    status: str
+    alive: bool
+
+
+def workers(engine: Engine, stale_s: float, now: datetime | None = None) -> list[WorkerView]:
+    """The known workers, freshest first, each with its heartbeat age [s] and liveness."""
+    now = now or utcnow()
+    with engine.begin() as conn:
+        rows = conn.execute(
+            sa.select(WorkerRow.id, WorkerRow.heartbeat_at, WorkerRow.status)
+            .order_by(WorkerRow.heartbeat_at.desc()).limit(100)
+        ).all()  # fmt: skip
+    out = []
+    for r in rows:
+        age = max(0.0, (now - r.heartbeat_at).total_seconds())
+        out.append(WorkerView(r.id, age, r.status, age < stale_s and not owner_is_dead(r.id)))
+    return out

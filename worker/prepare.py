@@ -1,0 +1,222 @@
+"""Campaigns from submit to runnable: `enqueue_campaign` stores the definition alone (a submit
+returns at once); `prepare_step` (a worker's job) then resolves what is slow to compute (the
+nominal optimum an openloop run flies) and samples the cases in chunks.
+
+Each chunk is one transaction that inserts its cases and their queued runs and advances
+`campaigns.cases_ready`, and only if `cases_ready` is still what the sampler read (case k's
+draws depend on (seed, k) only, so a chunk sampled twice is the same chunk). A worker killed
+mid-sampling leaves the chunks it committed; the next one, here or elsewhere, goes on from
+`cases_ready`. When the last case exists `prepared_at` is set; only then are the runs claimed
+(the campaign stays `queued` until all its cases exist). A case that cannot be sampled (a draw
+outside its field's range) fails the campaign with the reason in `status_reason`.
+
+`create_campaign` does both at once (the CLI and the tests: the cases exist when it returns).
+"""
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from datetime import timedelta
+from typing import Any
+
+import sqlalchemy as sa
+from pydantic import ValidationError
+from sqlalchemy.engine import Engine
+
+from sim_core.dispersions import SURVEY_LEVELS_SIGMA, SampledCase, sample_case, survey_cases
+from worker.campaign import CampaignDefinition, definition_error
+from worker.db import DRAW_COLUMNS, Campaign, CampaignStatus, CaseRow, Run, RunStatus, utcnow
+from worker.queue import ACTIVE_CAMPAIGNS
+
+CHUNK_CASES = 200  # cases sampled and inserted per transaction
+
+
+def n_cases_of(d: CampaignDefinition) -> int:
+    """How many cases the campaign has: `cases`, or the survey's 27."""
+    return len(SURVEY_LEVELS_SIGMA) ** 3 if d.kind == "survey" else d.cases
+
+
+def sampled_cases(d: CampaignDefinition, start: int = 0, stop: int | None = None
+                  ) -> list[SampledCase]:  # fmt: skip
+    """Cases start..stop-1 of the campaign: the survey's, or draws from (seed, index)."""
+    n = n_cases_of(d)
+    stop = n if stop is None else min(stop, n)
+    if d.kind == "survey":
+        return survey_cases(d.dispersions)[start:stop]
+    return [sample_case(d.dispersions, d.seed, i, n) for i in range(start, stop)]
+
+
+def body_sha256(d: CampaignDefinition) -> str:
+    """SHA-256 of the canonical JSON of a validated definition (sorted keys, no spaces): the
+    body an Idempotency-Key is bound to."""
+    text = json.dumps(d.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class KeyedCampaign:
+    id: int
+    status: str
+    body_sha256: str | None
+
+
+def campaign_for_key(engine: Engine, idempotency_key: str,
+                     ttl_s: float | None = None) -> KeyedCampaign | None:  # fmt: skip
+    """The campaign a submit with this key created, or None. With `ttl_s`, a key older than
+    that is forgotten here (cleared on its campaign, so it can be used again)."""
+    with engine.begin() as conn:
+        row = conn.execute(
+            sa.select(Campaign.id, Campaign.status, Campaign.body_sha256, Campaign.created_at)
+            .where(Campaign.idempotency_key == idempotency_key)
+        ).first()  # fmt: skip
+        if row is None:
+            return None
+        if ttl_s is not None and row.created_at < utcnow() - timedelta(seconds=ttl_s):
+            conn.execute(sa.update(Campaign).where(Campaign.id == row.id)
+                         .values(idempotency_key=None))  # fmt: skip
+            return None
+    return KeyedCampaign(int(row.id), row.status, row.body_sha256)
+
+
+def enqueue_campaign(engine: Engine, d: CampaignDefinition, idempotency_key: str | None = None,
+                     ttl_s: float | None = None) -> tuple[KeyedCampaign, bool]:  # fmt: skip
+    """Store a queued campaign without its cases (a worker samples them: `prepare_step`).
+    Returns (the campaign, created); with a key already used, the key's campaign and False
+    (the caller compares `body_sha256` with the new body's)."""
+    digest = body_sha256(d)
+    if idempotency_key is not None:
+        found = campaign_for_key(engine, idempotency_key, ttl_s)
+        if found is not None:
+            return found, False
+    now = utcnow()
+    try:
+        with engine.begin() as conn:
+            cid = conn.execute(
+                sa.insert(Campaign).values(
+                    name=d.name, kind=d.kind, seed=d.seed, n_cases=n_cases_of(d),
+                    definition=d.model_dump(mode="json"), status=CampaignStatus.QUEUED.value,
+                    idempotency_key=idempotency_key, body_sha256=digest, cases_ready=0,
+                    created_at=now, updated_at=now,
+                ).returning(Campaign.id)
+            ).scalar_one()  # fmt: skip
+    except sa.exc.IntegrityError:
+        if idempotency_key is None:
+            raise
+        return enqueue_campaign(engine, d, idempotency_key, ttl_s)  # a concurrent submit won
+    return KeyedCampaign(int(cid), CampaignStatus.QUEUED.value, digest), True
+
+
+def create_campaign(engine: Engine, d: CampaignDefinition,
+                    idempotency_key: str | None = None) -> int:  # fmt: skip
+    """Store a campaign and prepare it here (cases and runs exist on return); its id. With an
+    idempotency key already used, the existing campaign's id."""
+    found, _ = enqueue_campaign(engine, d, idempotency_key)
+    while prepare_step(engine, found.id) is not None:
+        pass
+    return found.id
+
+
+def resolve_settings(d: CampaignDefinition) -> CampaignDefinition:
+    """Store the open-loop alpha table and MECO velocity the campaign flies: by default the
+    nominal optimum's, solved once here rather than in every pool process (and again after
+    every pool rebuild); the stored definition then says exactly what was flown."""
+    s = d.settings
+    if "openloop" not in d.methods or (s.alpha_table_deg and s.meco_velocity_fps):
+        return d
+    from sim_core.optimize import nominal_optimum
+
+    nom = nominal_optimum().controls  # the same call as run_openloop's default
+    settings = s.model_copy(update={
+        "alpha_table_deg": s.alpha_table_deg or tuple(nom.alpha_table_deg),
+        "meco_velocity_fps": s.meco_velocity_fps or float(nom.meco_velocity_fps),
+    })  # fmt: skip
+    return d.model_copy(update={"settings": settings})
+
+
+def _finite_or_none(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def _case_row(cid: int, sc: SampledCase) -> dict[str, Any]:
+    draws = {k: float(v) for k, v in sc.draws.items()}
+    row: dict[str, Any] = {"campaign_id": cid, "case_index": sc.index}
+    row.update({k: _finite_or_none(draws.get(k)) for k in DRAW_COLUMNS})
+    row["draws"] = {k: _finite_or_none(v) for k, v in draws.items()}
+    row["case"] = sc.case.model_dump(mode="json")
+    return row
+
+
+def unprepared_campaigns(engine: Engine, campaign_id: int | None = None) -> list[int]:
+    """Ids of active campaigns whose cases are not all sampled yet, oldest first."""
+    q = sa.select(Campaign.id).where(Campaign.status.in_(ACTIVE_CAMPAIGNS),
+                                     Campaign.prepared_at.is_(None)).order_by(Campaign.id)  # fmt: skip
+    if campaign_id is not None:
+        q = q.where(Campaign.id == campaign_id)
+    with engine.begin() as conn:
+        return [int(i) for (i,) in conn.execute(q).all()]
+
+
+def _fail(engine: Engine, cid: int, reason: str) -> None:
+    with engine.begin() as conn:
+        conn.execute(
+            sa.update(Campaign)
+            .where(Campaign.id == cid, Campaign.status.in_(ACTIVE_CAMPAIGNS))
+            .values(status=CampaignStatus.FAILED.value, status_reason=reason[:4000],
+                    updated_at=utcnow())
+        )  # fmt: skip
+
+
+def prepare_step(engine: Engine, cid: int, chunk: int = CHUNK_CASES) -> str | None:
+    """One step of preparing campaign `cid`: resolve its settings, or sample and store one chunk
+    of cases. Returns what it did (a status text), None when there is nothing (left) to do."""
+    with engine.begin() as conn:
+        row = conn.execute(
+            sa.select(Campaign.status, Campaign.prepared_at, Campaign.cases_ready,
+                      Campaign.n_cases, Campaign.definition).where(Campaign.id == cid)
+        ).first()  # fmt: skip
+    if row is None or row.status not in ACTIVE_CAMPAIGNS or row.prepared_at is not None:
+        return None
+    d = CampaignDefinition.model_validate(row.definition)
+    resolved = resolve_settings(d)
+    if resolved is not d:  # the nominal optimum (slow once, then cached): stored first
+        with engine.begin() as conn:
+            conn.execute(sa.update(Campaign).where(Campaign.id == cid)
+                         .values(definition=resolved.model_dump(mode="json")))  # fmt: skip
+        return f"campaign {cid}: open-loop settings from the nominal optimum"
+    start, n = int(row.cases_ready), int(row.n_cases)
+    try:
+        cases = sampled_cases(d, start, start + chunk)
+    except ValidationError as exc:
+        _fail(engine, cid, f"a case could not be sampled: {definition_error(exc)}")
+        return f"campaign {cid}: failed (a case could not be sampled)"
+    except ValueError as exc:
+        _fail(engine, cid, f"a case could not be sampled: {exc}")
+        return f"campaign {cid}: failed (a case could not be sampled)"
+    stop = start + len(cases)
+    now = utcnow()
+    with engine.begin() as conn:
+        current = conn.execute(  # locks the row on PostgreSQL; SQLite: BEGIN IMMEDIATE
+            sa.select(Campaign.cases_ready, Campaign.status).where(Campaign.id == cid)
+            .with_for_update()
+        ).one()  # fmt: skip
+        if current.cases_ready != start or current.status not in ACTIVE_CAMPAIGNS:
+            return f"campaign {cid}: chunk at case {start} already stored by another worker"
+        if cases:
+            conn.execute(sa.insert(CaseRow), [_case_row(cid, sc) for sc in cases])
+            conn.execute(sa.insert(Run), [
+                {"campaign_id": cid, "case_index": sc.index, "method": m,
+                 "status": RunStatus.QUEUED.value, "attempt": 0, "deaths": 0, "errors": 0}
+                for sc in cases for m in d.methods])  # fmt: skip
+        done = stop >= n
+        conn.execute(sa.update(Campaign).where(Campaign.id == cid).values(
+            cases_ready=stop, updated_at=now, prepared_at=now if done else None))  # fmt: skip
+    return f"sampling campaign {cid}: {stop} of {n} cases"
+
+
+def check_first_case(d: CampaignDefinition) -> None:
+    """Sample case 0 alone (milliseconds): a definition whose draws break the case model is
+    refused at submit (ValidationError / ValueError) rather than failed later in the worker."""
+    sampled_cases(d, 0, 1)
