@@ -190,6 +190,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
         logging.getLogger(name).addFilter(RedactTokens())
     try:
         uvicorn.Server(config).run()
+    except KeyboardInterrupt:  # uvicorn re-raises the Ctrl-C it handled (as uvicorn.run does)
+        pass
     finally:
         if supervisor is not None:
             supervisor.stop()

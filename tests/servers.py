@@ -31,6 +31,15 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def children(pid: int) -> list[int]:
+    """The child processes of `pid`, whichever of its threads started them (Linux /proc)."""
+    out: list[int] = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        with contextlib.suppress(OSError):
+            out += [int(x) for x in (task / "children").read_text().split()]
+    return sorted(set(out))
+
+
 def server_env(**extra: str) -> dict[str, str]:
     """This environment with the repository importable and without ASCENT_API_TOKEN."""
     env = {k: v for k, v in os.environ.items() if k != "ASCENT_API_TOKEN"}
@@ -44,7 +53,7 @@ class AscentServer:
 
     def __init__(self, root: Path, db_url: str | None = None, with_worker: bool = False,
                  workers: int = 1, token: str | None = None, port: int | None = None,
-                 **env: str) -> None:  # fmt: skip
+                 log_level: str = "warning", **env: str) -> None:  # fmt: skip
         self.root = Path(root)
         self.data_dir = self.root / "data"
         self.db_url = db_url or f"sqlite:///{self.data_dir / 'ascent.db'}"
@@ -52,6 +61,7 @@ class AscentServer:
         self.port = port or free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.env = env
+        self.log_level = log_level
         self.proc: subprocess.Popen[str] | None = None
         self.starts = 0
 
@@ -68,7 +78,7 @@ class AscentServer:
         self.starts += 1
         args = [sys.executable, "-m", "service.cli", "serve", "--host", "127.0.0.1",
                 "--port", str(self.port), "--db", self.db_url, "--data-dir", str(self.data_dir),
-                "--log-level", "warning"]  # fmt: skip
+                "--log-level", self.log_level]  # fmt: skip
         if self.with_worker:
             args += ["--with-worker", "--workers", str(self.workers)]
         env = server_env(**self.env)

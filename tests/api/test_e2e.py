@@ -13,7 +13,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 from apilib import fast_body, wait_final
-from servers import AscentServer
+from servers import AscentServer, children
 
 from service.api.export import COLUMNS
 from worker.db import DRAW_COLUMNS, SUMMARY_COLUMNS
@@ -178,10 +178,7 @@ def _no_token_in_env(monkeypatch):
 
 
 def _children(pid: int) -> list[int]:
-    try:
-        return [int(x) for x in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
-    except OSError:
-        return []
+    return children(pid)  # the worker child is started by the server's supervisor thread
 
 
 def _alive(pid: int) -> bool:
