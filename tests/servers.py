@@ -5,7 +5,7 @@
 
 The server runs in its own session (so a test can SIGKILL it and everything it started), its
 output goes to files in the data directory's parent (`srv.log()` reads them), and `start()`
-returns once `/healthz` answers 200.
+returns once `/healthz` answers 200 (and, with a worker, shows it alive).
 """
 
 import contextlib
@@ -98,8 +98,10 @@ class AscentServer:
             assert self.proc is not None
             if self.proc.poll() is not None:
                 raise RuntimeError(f"ascent serve exited {self.proc.returncode}:\n{self.log()}")
-            with contextlib.suppress(httpx.HTTPError):
-                if httpx.get(self.url + "/healthz", timeout=2.0).status_code == 200:
+            with contextlib.suppress(httpx.HTTPError, ValueError):
+                r = httpx.get(self.url + "/healthz", timeout=2.0)
+                # with a worker: healthy once the worker heart-beats too
+                if r.status_code == 200 and (not self.with_worker or r.json()["worker"]["alive"]):
                     return
             time.sleep(0.1)
         raise RuntimeError(f"ascent serve not healthy within {timeout_s} s:\n{self.log()}")

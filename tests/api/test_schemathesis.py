@@ -16,7 +16,8 @@ MAX_EXAMPLES = 10
 
 
 def test_no_server_error_on_generated_requests(tmp_path):
-    with AscentServer(tmp_path, ASCENT_MAX_CASES="3") as srv:
+    # with a worker: the valid submits queue runs, and /healthz is 503 while no worker lives
+    with AscentServer(tmp_path, with_worker=True, ASCENT_MAX_CASES="3") as srv:
         schema = schemathesis.openapi.from_url(srv.url + "/api/v1/openapi.json")
         operations = [r.ok() for r in schema.get_all_operations()]
         assert len(operations) >= 10, [op.label for op in operations]
