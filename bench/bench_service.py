@@ -121,8 +121,9 @@ def _fill(url: str, path: Path, runs: int) -> float:
                 yield (k, m, status, wall)
 
     t0 = time.perf_counter()
-    con.executemany("INSERT INTO runs (campaign_id, case_index, method, status, attempt, "
-                    "deaths, errors, wall_time_s) VALUES (1, ?, ?, ?, 1, 0, 0, ?)", rows())  # fmt: skip
+    insert = ("INSERT INTO runs (campaign_id, case_index, method, status, attempt, deaths, "
+              "errors, wall_time_s) VALUES (1, ?, ?, ?, 1, 0, 0, ?)")  # fmt: skip
+    con.executemany(insert, rows())
     con.commit()
     con.close()
     return time.perf_counter() - t0

@@ -206,8 +206,9 @@ def add_serve_command(subparsers: Any) -> None:
         description="Serve the HTTP API (/api/v1, docs at /api/v1/docs) and the dashboard (/). "
         "Settings from ASCENT_* variables (README); the options below override them.",
     )
-    p.add_argument("--host", default="127.0.0.1", help="address to bind (default: %(default)s; "
-                   "another than loopback needs ASCENT_API_TOKEN or --insecure-no-token)")  # fmt: skip
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to bind (default: %(default)s; another than loopback needs "
+                   "ASCENT_API_TOKEN or --insecure-no-token)")  # fmt: skip
     p.add_argument("--port", type=int, default=8000, help="TCP port (default: %(default)s)")
     p.add_argument("--insecure-no-token", action="store_true",
                    help="serve a non-loopback address without a token (logged loudly)")  # fmt: skip

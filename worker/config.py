@@ -71,7 +71,9 @@ class Settings(BaseModel):
             try:
                 raw += "," + self.api_token_file.read_text()
             except OSError as exc:
-                raise ValueError(f"ASCENT_API_TOKEN_FILE {self.api_token_file}: {exc.strerror}")
+                raise ValueError(
+                    f"ASCENT_API_TOKEN_FILE {self.api_token_file}: {exc.strerror}"
+                ) from None
         tokens = (t.strip() for t in raw.replace("\n", ",").split(","))
         return tuple(dict.fromkeys(t for t in tokens if t))
 

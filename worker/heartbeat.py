@@ -18,7 +18,7 @@ from sqlalchemy.engine import Engine
 from worker.db import WorkerRow, utcnow
 from worker.queue import owner_is_dead
 
-HEARTBEAT_S = 2.0  # interval of the heartbeat thread [s]
+HEARTBEAT_S = 5.0  # interval of the heartbeat thread [s] (each beat is one short write)
 FORGET_S = 3600.0  # rows of workers silent this long are deleted by the next worker [s]
 
 
@@ -26,7 +26,8 @@ class Heartbeat:
     """The row of worker `owner`: `start()` inserts it and starts the thread, `status(text)`
     stores a new status, `stop()` ends the thread and deletes the row."""
 
-    def __init__(self, engine: Engine, owner: str, log: Callable[[str], None] | None = None) -> None:
+    def __init__(self, engine: Engine, owner: str,
+                 log: Callable[[str], None] | None = None) -> None:  # fmt: skip
         self.engine, self.owner = engine, owner
         self._log = log
         self._stopped = threading.Event()

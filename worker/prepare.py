@@ -151,8 +151,9 @@ def _case_row(cid: int, sc: SampledCase) -> dict[str, Any]:
 
 def unprepared_campaigns(engine: Engine, campaign_id: int | None = None) -> list[int]:
     """Ids of active campaigns whose cases are not all sampled yet, oldest first."""
-    q = sa.select(Campaign.id).where(Campaign.status.in_(ACTIVE_CAMPAIGNS),
-                                     Campaign.prepared_at.is_(None)).order_by(Campaign.id)  # fmt: skip
+    q = (sa.select(Campaign.id)
+         .where(Campaign.status.in_(ACTIVE_CAMPAIGNS), Campaign.prepared_at.is_(None))
+         .order_by(Campaign.id))  # fmt: skip
     if campaign_id is not None:
         q = q.where(Campaign.id == campaign_id)
     with engine.begin() as conn:

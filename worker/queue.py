@@ -98,8 +98,11 @@ def claim_runs(engine: Engine, owner: str, limit: int, lease_s: float,
                 Run.errors,
             )  # fmt: skip
             .join(Campaign, Campaign.id == Run.campaign_id)
-            .where(Run.status == RunStatus.QUEUED.value, Campaign.status.in_(ACTIVE_CAMPAIGNS),
-                   Campaign.prepared_at.is_not(None))  # every case sampled (worker.prepare)
+            .where(
+                Run.status == RunStatus.QUEUED.value,
+                Campaign.status.in_(ACTIVE_CAMPAIGNS),
+                Campaign.prepared_at.is_not(None),
+            )  # every case sampled (worker.prepare)
             .order_by(Run.deaths.desc(), Run.campaign_id, Run.id)
             .limit(limit)
             .with_for_update(skip_locked=True, of=Run)

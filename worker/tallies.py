@@ -43,9 +43,10 @@ def fold_deltas(engine: Engine) -> int:
             acc = sums.setdefault((m, s, b), [0, 0.0])
             acc[0] += n
             acc[1] += w
-        insert = (postgresql.insert if conn.dialect.name == "postgresql" else sqlite.insert)
-        for (m, s, b), (n, w) in sorted(sums.items()):
-            stmt = insert(RunTally).values(method=m, status=s, bucket=b, n=n, wall_time_sum_s=w)
+        insert = postgresql.insert if conn.dialect.name == "postgresql" else sqlite.insert
+        for (m, s, b), (dn, dw) in sorted(sums.items()):
+            stmt = insert(RunTally).values(method=m, status=s, bucket=b, n=int(dn),
+                                           wall_time_sum_s=dw)  # fmt: skip
             conn.execute(stmt.on_conflict_do_update(
                 index_elements=["method", "status", "bucket"],
                 set_={"n": RunTally.n + stmt.excluded.n,

@@ -73,8 +73,10 @@ def _postgresql_trigger() -> None:
           IF TG_OP IN ('UPDATE', 'INSERT') THEN {appends("NEW", 1)} END IF;
           RETURN NULL;
         END $$""")  # fmt: skip
-    op.execute("CREATE TRIGGER trg_runs_tally AFTER INSERT OR DELETE OR UPDATE OF status, "
-               "method, wall_time_s ON runs FOR EACH ROW EXECUTE FUNCTION ascent_run_tally()")
+    op.execute(
+        "CREATE TRIGGER trg_runs_tally AFTER INSERT OR DELETE OR UPDATE OF status, "
+        "method, wall_time_s ON runs FOR EACH ROW EXECUTE FUNCTION ascent_run_tally()"
+    )
 
 
 def upgrade() -> None:
@@ -105,8 +107,9 @@ def upgrade() -> None:
     )
     # plain ALTER TABLE, not batch mode: on SQLite a batch would re-create `campaigns`, and
     # dropping the old table would cascade to every case and run
-    op.add_column("campaigns",
-                  sa.Column("cases_ready", sa.Integer, nullable=False, server_default="0"))
+    op.add_column(
+        "campaigns", sa.Column("cases_ready", sa.Integer, nullable=False, server_default="0")
+    )
     op.add_column("campaigns", sa.Column("prepared_at", sa.DateTime))
     op.add_column("campaigns", sa.Column("status_reason", sa.Text))
     op.add_column("campaigns", sa.Column("body_sha256", sa.String(64)))

@@ -171,10 +171,13 @@ class StatsOut(BaseModel):
 
 
 class WorkerHealth(BaseModel):
-    alive: int = Field(description="workers whose heartbeat is younger than "
-                       "ASCENT_WORKER_STALE_S (and whose process exists, on this host)")
-    heartbeat_age_s: float | None = Field(description="age of the freshest heartbeat; null: "
-                                          "no worker has reported")
+    alive: int = Field(
+        description="workers whose heartbeat is younger than "
+        "ASCENT_WORKER_STALE_S (and whose process exists, on this host)"
+    )
+    heartbeat_age_s: float | None = Field(
+        description="age of the freshest heartbeat; null: no worker has reported"
+    )
     status: str | None = Field(description="what the freshest live worker is doing")
     statuses: list[str] = Field(description="every live worker's status")
 

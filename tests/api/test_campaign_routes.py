@@ -13,8 +13,16 @@ def test_submit_overrides_the_thesis_preset(client):
     assert r.status_code == 201
     before = client.get(r.json()["links"]["self"]).json()  # the worker has not sampled yet
     assert (before["status"], before["sampling"], before["cases_ready"]) == ("queued", True, 0)
-    assert before["n_cases"] == 4 and before["counts"] == {"openloop": {
-        "queued": 0, "running": 0, "done": 0, "failed": 0, "timeout": 0, "cancelled": 0}}
+    assert before["n_cases"] == 4 and before["counts"] == {
+        "openloop": {
+            "queued": 0,
+            "running": 0,
+            "done": 0,
+            "failed": 0,
+            "timeout": 0,
+            "cancelled": 0,
+        }
+    }
     assert before["progress"]["runs_total"] == 4 and before["progress"]["runs_finished"] == 0
     prepare(client)
     camp = client.get(r.json()["links"]["self"]).json()

@@ -10,7 +10,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import httpx
 from apilib import fast_body, wait_final
@@ -69,7 +68,8 @@ def test_token_in_url_becomes_the_cookie_and_never_reaches_the_log(tmp_path):
             assert browser_like.get("/api/v1/campaigns").status_code == 200  # by the cookie
         assert httpx.get(f"{srv.url}/api/v1/campaigns?token=wrong").status_code == 401
         for tok in ("old-token", TOKEN):  # rotation: both tokens are accepted
-            ok = httpx.get(f"{srv.url}/api/v1/campaigns", headers={"Authorization": f"Bearer {tok}"})
+            auth = {"Authorization": f"Bearer {tok}"}
+            ok = httpx.get(f"{srv.url}/api/v1/campaigns", headers=auth)
             assert ok.status_code == 200, tok
         time.sleep(0.5)  # the access log lines are written
         log = srv.log()
@@ -147,8 +147,12 @@ def test_killed_worker_child_is_restarted_and_the_campaign_finishes_once(tmp_pat
             assert new_worker != worker
             camp = wait_final(c, cid, timeout_s=180)
             assert camp["status"] == "done" and camp["counts"]["openloop"]["done"] == cases
-            runs = [i["runs"]["openloop"] for i in
-                    c.get(f"/api/v1/campaigns/{cid}/cases", params={"limit": 100}).json()["items"]]
+            runs = [
+                i["runs"]["openloop"]
+                for i in c.get(f"/api/v1/campaigns/{cid}/cases", params={"limit": 100}).json()[
+                    "items"
+                ]
+            ]
             again = [r for r in runs if r["attempt"] != 1]
             assert len(runs) == cases and len(again) <= 1, runs  # only the one in flight
         mcaps = list((srv.data_dir / f"campaigns/{cid}/runs").glob("*.mcap"))

@@ -46,8 +46,14 @@ def _seed_rows(url: str) -> None:
 def test_upgrade_head_builds_the_models_schema(db_url):
     upgrade_schema(db_url)
     assert _diffs(db_url) == []
-    assert _tables(db_url) == {"campaigns", "cases", "runs", "workers", "run_tallies",
-                               "run_tally_deltas"}  # 0004 added the last three
+    assert _tables(db_url) == {
+        "campaigns",
+        "cases",
+        "runs",
+        "workers",
+        "run_tallies",
+        "run_tally_deltas",
+    }  # 0004 added the last three
 
 
 def test_upgrade_downgrade_upgrade_keeps_data(db_url):
@@ -141,8 +147,14 @@ def test_0004_tallies_follow_every_run_change_and_survive_down_up(db_url):
                           "case_index = 2"))  # fmt: skip
         c.execute(sa.text("UPDATE runs SET wall_time_s = 1.5 WHERE method = 'pc'"))
         c.execute(sa.text("UPDATE runs SET lease_owner = 'x'"))  # no tallied column
-    assert _counted(eng) == _scanned(eng) == {
-        "pc": ({"done": 1}, 1, 1.5), "openloop": ({"done": 1, "failed": 1, "running": 1}, 1, 0.2)}
+    assert (
+        _counted(eng)
+        == _scanned(eng)
+        == {
+            "pc": ({"done": 1}, 1, 1.5),
+            "openloop": ({"done": 1, "failed": 1, "running": 1}, 1, 0.2),
+        }
+    )
     with eng.begin() as c:
         c.execute(sa.text("DELETE FROM runs WHERE case_index = 1"))
     assert _counted(eng) == _scanned(eng)
