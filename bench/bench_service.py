@@ -125,6 +125,7 @@ def _fill(url: str, path: Path, runs: int) -> float:
               "errors, wall_time_s) VALUES (1, ?, ?, ?, 1, 0, 0, ?)")  # fmt: skip
     con.executemany(insert, rows())
     con.commit()
+    con.execute("PRAGMA wal_checkpoint(TRUNCATE)")  # the steady state of a long-running store
     con.close()
     return time.perf_counter() - t0
 

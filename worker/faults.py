@@ -2,7 +2,8 @@
 
 * `ASCENT_FAULT=<step>` makes the worker's main process exit abruptly (`os._exit(1)`) at one
   step of saving a result: `after_solve`, `after_mcap`, `before_commit`, `after_commit`;
-  `ASCENT_FAULT_AFTER=N` (default 1) at the N-th time that step is reached.
+  `ASCENT_FAULT_AFTER=N` (default 1) at the N-th time that step is reached; and of
+  preparing a campaign (worker.prepare): `before_cases_commit`, `after_cases_chunk`.
 * `ASCENT_ENABLE_FAULT_METHODS=1` registers poison methods into `worker.methods.METHODS`:
   `fault_raise` (RuntimeError), `fault_segfault` (a read of address 0), `fault_memory`
   (allocates past an address-space limit set in the child -> MemoryError), `fault_hang`

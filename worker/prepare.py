@@ -27,6 +27,7 @@ from sqlalchemy.engine import Engine
 from sim_core.dispersions import SURVEY_LEVELS_SIGMA, SampledCase, sample_case, survey_cases
 from worker.campaign import CampaignDefinition, definition_error
 from worker.db import DRAW_COLUMNS, Campaign, CampaignStatus, CaseRow, Run, RunStatus, utcnow
+from worker.faults import fault_point
 from worker.queue import ACTIVE_CAMPAIGNS
 
 CHUNK_CASES = 200  # cases sampled and inserted per transaction
@@ -198,6 +199,7 @@ def prepare_step(engine: Engine, cid: int, chunk: int = CHUNK_CASES) -> str | No
         return f"campaign {cid}: failed (a case could not be sampled)"
     stop = start + len(cases)
     now = utcnow()
+    fault_point("before_cases_commit")
     with engine.begin() as conn:
         current = conn.execute(  # locks the row on PostgreSQL; SQLite: BEGIN IMMEDIATE
             sa.select(Campaign.cases_ready, Campaign.status).where(Campaign.id == cid)
@@ -214,6 +216,7 @@ def prepare_step(engine: Engine, cid: int, chunk: int = CHUNK_CASES) -> str | No
         done = stop >= n
         conn.execute(sa.update(Campaign).where(Campaign.id == cid).values(
             cases_ready=stop, updated_at=now, prepared_at=now if done else None))  # fmt: skip
+    fault_point("after_cases_chunk")
     return f"sampling campaign {cid}: {stop} of {n} cases"
 
 
