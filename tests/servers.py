@@ -5,7 +5,8 @@
 
 The server runs in its own session (so a test can SIGKILL it and everything it started), its
 output goes to files in the data directory's parent (`srv.log()` reads them), and `start()`
-returns once `/healthz` answers 200 (and, with a worker, shows it alive).
+returns once `/healthz` shows the API and its database up (and, with a worker, the worker
+heart-beating).
 """
 
 import contextlib
@@ -100,11 +101,17 @@ class AscentServer:
                 raise RuntimeError(f"ascent serve exited {self.proc.returncode}:\n{self.log()}")
             with contextlib.suppress(httpx.HTTPError, ValueError):
                 r = httpx.get(self.url + "/healthz", timeout=2.0)
-                # with a worker: healthy once the worker heart-beats too
-                if r.status_code == 200 and (not self.with_worker or r.json()["worker"]["alive"]):
+                if self._up(r):
                     return
             time.sleep(0.1)
         raise RuntimeError(f"ascent serve not healthy within {timeout_s} s:\n{self.log()}")
+
+    def _up(self, r: httpx.Response) -> bool:
+        """Started: with a worker, healthy with the worker heart-beating; without one, the API
+        and its database up (a 503 saying only that no worker runs the queued work is fine)."""
+        if self.with_worker:
+            return r.status_code == 200 and bool(r.json()["worker"]["alive"])
+        return r.status_code in (200, 503) and r.json().get("database") == "ok"
 
     def kill(self) -> None:
         """SIGKILL the server's whole session (server, worker child, pool)."""

@@ -166,7 +166,10 @@ def test_real_server_with_and_without_a_token(tmp_path):
         with srv.client(headers={"Authorization": "Bearer nope"}) as bad:
             r = bad.get("/api/v1/campaigns")
             assert r.status_code == 401 and r.headers["www-authenticate"].startswith("Bearer")
-            assert bad.get("/healthz").status_code == 200
+            # health needs no token; with a campaign queued and no worker it says so (503)
+            health = bad.get("/healthz")
+            assert health.status_code == 503, health.text
+            assert health.json()["detail"].startswith("no worker running")
     with AscentServer(tmp_path / "b") as srv, srv.client() as c:
         assert c.get("/api/v1/campaigns").status_code == 200
         assert c.get("/api/v1/openapi.json").json()["info"]["title"] == "ascent"
