@@ -72,9 +72,13 @@ def campaign_out(eng: Engine, row: Any) -> CampaignOut:
     counts = method_counts(eng, row.id)
     methods = list(row.definition.get("methods", []))
     timings, first, last = _run_times(eng, row.id)
+    active = row.status in queue.ACTIVE_CAMPAIGNS
+    never = row.n_cases - row.cases_ready if row.prepared_at is None and not active else 0
+    for m in methods if never > 0 else ():  # cancelled (or failed) before these cases existed:
+        per = counts.setdefault(m, {})  # their runs will never fly
+        per["cancelled"] = per.get("cancelled", 0) + never
     total = sum(sum(c.values()) for c in counts.values())
     fin = sum(finished(c) for c in counts.values())
-    active = row.status in queue.ACTIVE_CAMPAIGNS
     end: datetime = utcnow() if active or last is None else last
     elapsed = max(0.0, (end - first).total_seconds()) if first is not None else 0.0
     remaining = sum(c.get("queued", 0) + c.get("running", 0) for c in counts.values())

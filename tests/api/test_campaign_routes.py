@@ -76,3 +76,16 @@ def test_cancel_a_queued_campaign(client):
     assert [x["id"] for x in listed["items"]] == [keep]
     everything = client.get("/api/v1/campaigns", params={"limit": 1}).json()
     assert everything["total"] == 2 and [x["id"] for x in everything["items"]] == [cid]
+
+
+def test_cancel_before_the_cases_are_sampled(client):
+    """Cancelled while the worker has not sampled it: no case is sampled later, and the runs
+    that will never exist count as cancelled."""
+    cid = client.post("/api/v1/campaigns", json=fast_body(cases=6)).json()["id"]
+    r = client.post(f"/api/v1/campaigns/{cid}/cancel")
+    assert r.status_code == 200 and r.json()["status"] == "cancelled"
+    assert (r.json()["sampling"], r.json()["cases_ready"]) == (False, 0)
+    assert r.json()["counts"]["openloop"]["cancelled"] == 6
+    assert r.json()["progress"]["runs_total"] == 6 and r.json()["progress"]["eta_s"] == 0.0
+    prepare(client)  # a worker passing by samples nothing
+    assert client.get(f"/api/v1/campaigns/{cid}/cases").json()["total"] == 0
