@@ -81,6 +81,7 @@ def bench_submit(tmp: Path, submits: int, prepare_cases: int) -> None:
               f"median {statistics.median(ms):.1f} ms, max {max(ms):.1f} ms, min {min(ms):.1f} "
               f"ms; then: status {camp['status']}, sampling {camp['sampling']}, cases "
               f"{camp['cases_ready']} of {camp['n_cases']}")  # fmt: skip
+        print("  each [ms]: " + " ".join(f"{x:.0f}" for x in ms))
     finally:
         proc.terminate()
         proc.wait(timeout=60)
