@@ -232,7 +232,8 @@ class Worker:
         `once`, return when no run is queued or running any more (and every campaign's cases
         exist)."""
         self._heartbeat.start()
-        next_maint = 0.0
+        next_maint = next_prepare = 0.0
+        preparing = False
         try:
             self.report_status(f"starting the {self.executor.name} executor")
             self.executor.start()  # processes up (and warm) before claims
@@ -241,7 +242,9 @@ class Worker:
                 if now >= next_maint:
                     self._maintain()
                     next_maint = now + min(self.lease_s / 3.0, 5.0)
-                preparing = self._prepare(campaign_id)
+                if preparing or now >= next_prepare:  # at most every poll_s when idle
+                    preparing = self._prepare(campaign_id)
+                    next_prepare = now + self.poll_s
                 cap = (1 if self._isolate > 0 else self.executor.slots) - len(self._inflight)
                 if cap > 0:
                     for c in queue.claim_runs(self.engine, self.owner, cap, self.lease_s,
@@ -251,7 +254,10 @@ class Worker:
                     if preparing:
                         continue
                     if once and queue.pending_count(self.engine, campaign_id) == 0:
-                        break
+                        preparing = self._prepare(campaign_id)  # a last look, ungated
+                        if not preparing:
+                            break
+                        continue
                     self.report_status("idle")
                     time.sleep(self.poll_s)
                     continue

@@ -10,6 +10,7 @@ poison methods of `worker.faults`, for failed runs and for a campaign slow enoug
 
 import csv
 import json
+import time
 from pathlib import Path
 
 import httpx
@@ -166,7 +167,11 @@ def test_plot_routes(server):
         r = c.get(f"/api/v1/campaigns/{cid}/plots/nope.png")
         assert r.status_code == 404 and "no plot 'nope'" in r.json()["detail"]
         assert c.get("/api/v1/campaigns/999999/plots/weights.png").status_code == 404
-        r = c.get(f"/api/v1/campaigns/{cid}/plots/dispersions.png")  # draws exist at once
+        t_end = time.monotonic() + 60  # the worker samples the cases (issue 16): wait for them
+        while c.get(f"/api/v1/campaigns/{cid}").json()["sampling"]:
+            assert time.monotonic() < t_end, "the worker did not sample the cases"
+            time.sleep(0.1)
+        r = c.get(f"/api/v1/campaigns/{cid}/plots/dispersions.png")  # draws exist now
         assert r.status_code == 200 and r.content[:8] == b"\x89PNG\r\n\x1a\n"
         again = c.get(f"/api/v1/campaigns/{cid}/plots/dispersions.png",
                       headers={"If-None-Match": r.headers["etag"]})  # fmt: skip
