@@ -5,7 +5,8 @@
 
 The server runs in its own session (so a test can SIGKILL it and everything it started), its
 output goes to files in the data directory's parent (`srv.log()` reads them), and `start()`
-returns once `/healthz` answers 200.
+returns once `/healthz` shows the API and its database up (and, with a worker, the worker
+heart-beating).
 """
 
 import contextlib
@@ -31,6 +32,15 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def children(pid: int) -> list[int]:
+    """The child processes of `pid`, whichever of its threads started them (Linux /proc)."""
+    out: list[int] = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        with contextlib.suppress(OSError):
+            out += [int(x) for x in (task / "children").read_text().split()]
+    return sorted(set(out))
+
+
 def server_env(**extra: str) -> dict[str, str]:
     """This environment with the repository importable and without ASCENT_API_TOKEN."""
     env = {k: v for k, v in os.environ.items() if k != "ASCENT_API_TOKEN"}
@@ -44,7 +54,7 @@ class AscentServer:
 
     def __init__(self, root: Path, db_url: str | None = None, with_worker: bool = False,
                  workers: int = 1, token: str | None = None, port: int | None = None,
-                 **env: str) -> None:  # fmt: skip
+                 log_level: str = "warning", **env: str) -> None:  # fmt: skip
         self.root = Path(root)
         self.data_dir = self.root / "data"
         self.db_url = db_url or f"sqlite:///{self.data_dir / 'ascent.db'}"
@@ -52,6 +62,7 @@ class AscentServer:
         self.port = port or free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.env = env
+        self.log_level = log_level
         self.proc: subprocess.Popen[str] | None = None
         self.starts = 0
 
@@ -68,7 +79,7 @@ class AscentServer:
         self.starts += 1
         args = [sys.executable, "-m", "service.cli", "serve", "--host", "127.0.0.1",
                 "--port", str(self.port), "--db", self.db_url, "--data-dir", str(self.data_dir),
-                "--log-level", "warning"]  # fmt: skip
+                "--log-level", self.log_level]  # fmt: skip
         if self.with_worker:
             args += ["--with-worker", "--workers", str(self.workers)]
         env = server_env(**self.env)
@@ -88,11 +99,19 @@ class AscentServer:
             assert self.proc is not None
             if self.proc.poll() is not None:
                 raise RuntimeError(f"ascent serve exited {self.proc.returncode}:\n{self.log()}")
-            with contextlib.suppress(httpx.HTTPError):
-                if httpx.get(self.url + "/healthz", timeout=2.0).status_code == 200:
+            with contextlib.suppress(httpx.HTTPError, ValueError):
+                r = httpx.get(self.url + "/healthz", timeout=2.0)
+                if self._up(r):
                     return
             time.sleep(0.1)
         raise RuntimeError(f"ascent serve not healthy within {timeout_s} s:\n{self.log()}")
+
+    def _up(self, r: httpx.Response) -> bool:
+        """Started: with a worker, healthy with the worker heart-beating; without one, the API
+        and its database up (a 503 saying only that no worker runs the queued work is fine)."""
+        if self.with_worker:
+            return r.status_code == 200 and bool(r.json()["worker"]["alive"])
+        return r.status_code in (200, 503) and r.json().get("database") == "ok"
 
     def kill(self) -> None:
         """SIGKILL the server's whole session (server, worker child, pool)."""

@@ -1,7 +1,8 @@
-"""The campaign routes in-process (no worker: runs stay queued): the submitted definition over
-the thesis preset, paging and filters, cancel of a queued campaign, presets."""
+"""The campaign routes in-process (no worker: runs stay queued; `prepare` samples the cases as
+the worker would): the submitted definition over the thesis preset, the honest state before the
+cases exist, paging and filters, cancel of a queued campaign, presets."""
 
-from apilib import fast_body
+from apilib import fast_body, prepare
 
 from worker.campaign import PRESETS
 from worker.db import DRAW_COLUMNS
@@ -10,7 +11,22 @@ from worker.db import DRAW_COLUMNS
 def test_submit_overrides_the_thesis_preset(client):
     r = client.post("/api/v1/campaigns", json=fast_body(cases=4, seed=5))
     assert r.status_code == 201
+    before = client.get(r.json()["links"]["self"]).json()  # the worker has not sampled yet
+    assert (before["status"], before["sampling"], before["cases_ready"]) == ("queued", True, 0)
+    assert before["n_cases"] == 4 and before["counts"] == {
+        "openloop": {
+            "queued": 0,
+            "running": 0,
+            "done": 0,
+            "failed": 0,
+            "timeout": 0,
+            "cancelled": 0,
+        }
+    }
+    assert before["progress"]["runs_total"] == 4 and before["progress"]["runs_finished"] == 0
+    prepare(client)
     camp = client.get(r.json()["links"]["self"]).json()
+    assert (camp["sampling"], camp["cases_ready"]) == (False, 4)
     d = camp["definition"]
     assert (d["cases"], d["seed"], d["methods"]) == (4, 5, ["openloop"])
     assert d["name"] == "" and d["kind"] == "dispersion"  # a modified preset is not "thesis"
@@ -27,6 +43,7 @@ def test_submit_overrides_the_thesis_preset(client):
 
 def test_cases_paging_and_filters(client):
     cid = client.post("/api/v1/campaigns", json=fast_body(cases=7)).json()["id"]
+    prepare(client)
     page = client.get(f"/api/v1/campaigns/{cid}/cases", params={"limit": 3, "offset": 3}).json()
     assert page["total"] == 7 and [x["case_index"] for x in page["items"]] == [3, 4, 5]
     item = page["items"][0]
@@ -47,6 +64,7 @@ def test_cases_paging_and_filters(client):
 def test_cancel_a_queued_campaign(client):
     keep = client.post("/api/v1/campaigns", json=fast_body(cases=2)).json()["id"]
     cid = client.post("/api/v1/campaigns", json=fast_body(cases=5)).json()["id"]
+    prepare(client)
     r = client.post(f"/api/v1/campaigns/{cid}/cancel")
     assert r.status_code == 200 and r.json()["status"] == "cancelled"
     assert r.json()["counts"]["openloop"]["cancelled"] == 5
@@ -75,6 +93,7 @@ def test_stress_preset_submit_flies_the_4_sigma_corners(client):
     r = client.post("/api/v1/campaigns", json=body | {"preset": "stress"})
     assert r.status_code == 201
     cid = r.json()["id"]
+    prepare(client)
     d = client.get(f"/api/v1/campaigns/{cid}").json()["definition"]
     assert d["dispersions"]["sampling"] == "corners" and d["cases"] == 3
     items = client.get(f"/api/v1/campaigns/{cid}/cases").json()["items"]
@@ -83,3 +102,16 @@ def test_stress_preset_submit_flies_the_4_sigma_corners(client):
     assert [x["velocity_r_fps"] for x in draws] == [5_500.0, 5_500.0, 6_500.0]
     assert all(abs(x["flight_path_r_deg"] - 2.5) < 1e-12 for x in draws)
     assert all(x["wind_speed_max_fps"] > 0.0 for x in draws)  # dispersed atmosphere
+
+
+def test_cancel_before_the_cases_are_sampled(client):
+    """Cancelled while the worker has not sampled it: no case is sampled later, and the runs
+    that will never exist count as cancelled."""
+    cid = client.post("/api/v1/campaigns", json=fast_body(cases=6)).json()["id"]
+    r = client.post(f"/api/v1/campaigns/{cid}/cancel")
+    assert r.status_code == 200 and r.json()["status"] == "cancelled"
+    assert (r.json()["sampling"], r.json()["cases_ready"]) == (False, 0)
+    assert r.json()["counts"]["openloop"]["cancelled"] == 6
+    assert r.json()["progress"]["runs_total"] == 6 and r.json()["progress"]["eta_s"] == 0.0
+    prepare(client)  # a worker passing by samples nothing
+    assert client.get(f"/api/v1/campaigns/{cid}/cases").json()["total"] == 0
