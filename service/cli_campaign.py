@@ -180,21 +180,28 @@ def _run_worker(engine: Any, settings: Any, workers: int | None, campaign_id: in
 
 def cmd_campaign_run(args: argparse.Namespace) -> int:
     """Create a campaign and run it in this process."""
+    from service import cli_verdicts
     from worker.campaign import definition_error, make_definition
     from worker.engine import create_campaign
 
     methods = args.methods.split(",") if args.methods else None
+    reqs = cli_verdicts.read_requirements(args.requirements) if args.requirements else None
     try:
         d = make_definition(args.preset, cases=args.cases, seed=args.seed, methods=methods,
-                            kind=args.kind, name=args.name)  # fmt: skip
+                            kind=args.kind, name=args.name, requirements=reqs)  # fmt: skip
     except ValidationError as exc:
         raise _user_error(f"campaign definition: {definition_error(exc)}") from None
+    max_cases = cli_verdicts._max_cases(args, d.cases) if args.until_decided else 0
     settings = _settings(args)
     engine = _engine(settings)
     cid = create_campaign(engine, d)
     print(f"ascent: campaign {cid}: {d.kind}, {len(d.methods)} method(s) x cases, seed "
           f"{d.seed}, data in {settings.data_dir}", file=sys.stderr)  # fmt: skip
-    return _run_and_report(engine, settings, cid, args.workers)
+    if not args.until_decided:
+        return _run_and_report(engine, settings, cid, args.workers)
+    cli_verdicts.run_adaptive(engine, settings, cid, args.workers, max_cases)
+    cli_verdicts.final_report(engine, cid)
+    return 0
 
 
 def _run_and_report(engine: Any, settings: Any, cid: int, workers: int | None) -> int:
@@ -340,7 +347,10 @@ def _store_options(p: argparse.ArgumentParser) -> None:
 
 
 def add_campaign_commands(subparsers: Any) -> None:
-    """Add `campaign {run,resume,rerun,export-case,list}` and `worker` to `subparsers`."""
+    """Add `campaign {run,resume,rerun,export-case,report,compare,verdict,extend,list}` and
+    `worker` to `subparsers`."""
+    from service import cli_verdicts
+
     camp = subparsers.add_parser("campaign", help="create, run and inspect Monte Carlo campaigns")
     csub = camp.add_subparsers(dest="campaign_command", required=True, metavar="SUBCOMMAND")
 
@@ -359,6 +369,9 @@ def add_campaign_commands(subparsers: Any) -> None:
     run.add_argument("--kind", choices=("dispersion", "survey"), help="default: dispersion")
     run.add_argument("--name", help="a name for the campaign")
     run.add_argument("--workers", type=positive_int, help="pool processes (default: CPUs)")
+    run.add_argument("--requirements", metavar="FILE.json",
+                     help="a JSON list of requirements (default: the thesis')")  # fmt: skip
+    cli_verdicts.adaptive_options(run)
     _executor_option(run)
     _store_options(run)
     run.set_defaults(func=cmd_campaign_run)
@@ -395,6 +408,8 @@ def add_campaign_commands(subparsers: Any) -> None:
     cmp_.add_argument("second", type=int, metavar="ID2")
     _store_options(cmp_)
     cmp_.set_defaults(func=cmd_campaign_compare)
+
+    cli_verdicts.add_verdict_commands(csub, _store_options, _executor_option)
 
     lst = csub.add_parser("list", help="list the stored campaigns")
     _store_options(lst)

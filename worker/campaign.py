@@ -6,12 +6,20 @@ non-finite numbers; a bad definition is refused with the field named (`definitio
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+)
 
 import worker.faults  # noqa: F401  (registers the test-only methods when enabled)
 from sim_core.dispersions import Dispersions
 from worker.config import Settings
 from worker.methods import METHODS, MethodSettings
+from worker.requirements import Requirement, default_requirements
 
 THESIS_CASES = 500  # thesis 5.1: 500 dispersed cases
 
@@ -34,6 +42,11 @@ class CampaignDefinition(BaseModel):
     settings: MethodSettings = Field(default_factory=MethodSettings)
     task_timeout_s: float = Field(600.0, gt=0.0, le=86_400.0)
     max_attempts: int = Field(3, ge=1, le=100)
+    requirements: list[Requirement] = Field(
+        default_factory=default_requirements, max_length=100,
+        description="what the runs are judged by (worker.requirements); a definition stored "
+        "without them gets the thesis' defaults",
+    )  # fmt: skip
 
     @field_validator("cases")
     @classmethod
@@ -51,6 +64,17 @@ class CampaignDefinition(BaseModel):
             raise ValueError(f"unknown method {unknown[0]!r}; known: {', '.join(sorted(METHODS))}")
         if len(set(v)) != len(v):
             raise ValueError("methods must be unique")
+        return v
+
+    @field_validator("requirements")
+    @classmethod
+    def _requirement_methods(cls, v: list[Requirement], info: ValidationInfo) -> list[Requirement]:
+        methods = info.data.get("methods") or []
+        for i, r in enumerate(v):
+            for m in r.methods or []:
+                if m not in methods:
+                    raise ValueError(f"requirement {i}: method {m!r} is not one of the "
+                                     f"campaign's ({', '.join(methods)})")  # fmt: skip
         return v
 
 

@@ -112,22 +112,77 @@ def _insert_campaign(engine: Engine, d: CampaignDefinition, cases: list[SampledC
                 idempotency_key=idempotency_key, created_at=now, updated_at=now,
             ).returning(Campaign.id)
         ).scalar_one()  # fmt: skip
-        case_rows = []
-        for sc in cases:
-            draws = {k: float(v) for k, v in sc.draws.items()}
-            row: dict[str, Any] = {"campaign_id": cid, "case_index": sc.index}
-            row.update({k: _finite_or_none(draws.get(k)) for k in DRAW_COLUMNS})
-            row["draws"] = {k: _finite_or_none(v) for k, v in draws.items()}
-            row["case"] = sc.case.model_dump(mode="json")
-            case_rows.append(row)
-        conn.execute(sa.insert(CaseRow), case_rows)
-        conn.execute(
-            sa.insert(Run),
-            [{"campaign_id": cid, "case_index": sc.index, "method": m,
-              "status": RunStatus.QUEUED.value, "attempt": 0, "deaths": 0, "errors": 0}
-             for sc in cases for m in d.methods],
-        )  # fmt: skip
+        _insert_cases(conn, cid, d, cases)
     return int(cid)
+
+
+def _insert_cases(conn: sa.Connection, cid: int, d: CampaignDefinition,
+                  cases: list[SampledCase]) -> None:  # fmt: skip
+    """The case rows (draws as typed columns, the Case as JSON) and one queued run per method."""
+    case_rows = []
+    for sc in cases:
+        draws = {k: float(v) for k, v in sc.draws.items()}
+        row: dict[str, Any] = {"campaign_id": cid, "case_index": sc.index}
+        row.update({k: _finite_or_none(draws.get(k)) for k in DRAW_COLUMNS})
+        row["draws"] = {k: _finite_or_none(v) for k, v in draws.items()}
+        row["case"] = sc.case.model_dump(mode="json")
+        case_rows.append(row)
+    conn.execute(sa.insert(CaseRow), case_rows)
+    conn.execute(
+        sa.insert(Run),
+        [{"campaign_id": cid, "case_index": sc.index, "method": m,
+          "status": RunStatus.QUEUED.value, "attempt": 0, "deaths": 0, "errors": 0}
+         for sc in cases for m in d.methods],
+    )  # fmt: skip
+
+
+class ExtendRefused(ValueError):
+    """A campaign that cannot be extended (survey, Latin hypercube, cancelled, too large)."""
+
+    def __init__(self, field: str, msg: str) -> None:
+        super().__init__(msg)
+        self.field = field
+
+
+def extend_campaign(engine: Engine, campaign_id: int, more_cases: int, max_cases: int) -> int:
+    """Add cases k = n .. n + more_cases - 1 to a stored campaign and queue their runs; returns
+    the new number of cases. Random draws depend only on (seed, k), so the extended campaign's
+    cases are those of a campaign created that large from the start. Refused (ExtendRefused)
+    for a survey (its 27 cases are the whole design), for Latin hypercube sampling (the
+    hypercube of n cases is not the first n rows of one of n + N: every stratum would change,
+    so the cases flown would no longer be those of any LHS design), for a cancelled campaign
+    and past `max_cases`."""
+    if more_cases < 1:
+        raise ExtendRefused("cases", "at least 1 more case")
+    d = load_definition(engine, campaign_id)
+    if d.kind == "survey":
+        raise ExtendRefused("cases", f"campaign {campaign_id} is a survey: its 27 cases are "
+                            "the whole design; nothing to extend")  # fmt: skip
+    if d.dispersions.sampling == "lhs":
+        raise ExtendRefused("cases", f"campaign {campaign_id} uses Latin hypercube sampling "
+                            "(dispersions.sampling = lhs): its strata depend on the number of "
+                            "cases, so added cases would not make an LHS design; create a new "
+                            "campaign with more cases (or use sampling = random)")  # fmt: skip
+    with engine.begin() as conn:
+        row = conn.execute(sa.select(Campaign.status, Campaign.n_cases)
+                           .where(Campaign.id == campaign_id)).one()  # fmt: skip
+        if row.status == CampaignStatus.CANCELLED.value:
+            raise ExtendRefused("cases", f"campaign {campaign_id} is cancelled")
+        n, total = int(row.n_cases), int(row.n_cases) + more_cases
+        if total > max_cases:
+            raise ExtendRefused("cases", f"{n} + {more_cases} cases: at most {max_cases} per "
+                                "campaign (ASCENT_MAX_CASES)")  # fmt: skip
+        new = d.model_copy(update={"cases": total})
+        cases = [sample_case(d.dispersions, d.seed, k, total) for k in range(n, total)]
+        _insert_cases(conn, campaign_id, new, cases)
+        status = (CampaignStatus.RUNNING.value if row.status == CampaignStatus.RUNNING.value
+                  else CampaignStatus.QUEUED.value)  # fmt: skip
+        conn.execute(
+            sa.update(Campaign).where(Campaign.id == campaign_id)
+            .values(n_cases=total, definition=new.model_dump(mode="json"), status=status,
+                    updated_at=utcnow())
+        )  # fmt: skip
+    return total
 
 
 def resolve_settings(d: CampaignDefinition) -> CampaignDefinition:
