@@ -58,7 +58,7 @@ def verdict_table(out: Any) -> str:
     state = "complete" if out.complete else "runs still queued or running"
     lines = [f"campaign {out.campaign_id}: {out.n_cases} cases ({state})"]
     head = (
-        f"{'requirement':44s} {'method':>10s} {'pass':>5s} {'fail':>5s} {'n/r':>4s} "
+        f"{'requirement':50s} {'method':>10s} {'pass':>5s} {'fail':>5s} {'n/r':>4s} "
         f"{'estimate':>9s} {'bound':>14s} {'verdict':>9s}  would decide"
     )
     lines += [head, "-" * len(head)]
@@ -66,7 +66,7 @@ def verdict_table(out: Any) -> str:
         req = f"{v.requirement} [p {_pct(v.required_probability)}]"
         bound = f"{_pct(v.lower_bound, 3)} @{v.confidence:.0%}"
         lines.append(
-            f"{req[:44]:44s} {v.method:>10s} {v.passes:5d} {v.failures:5d} "
+            f"{req[:50]:50s} {v.method:>10s} {v.passes:5d} {v.failures:5d} "
             f"{v.not_run:4d} {_pct(v.success_estimate, 2):>9s} {bound:>14s} "
             f"{v.verdict:>9s}  {_decide_text(v)}"
         )

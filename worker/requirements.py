@@ -76,12 +76,12 @@ class _Requirement(BaseModel):
         None, min_length=1, max_length=64, description="methods judged (default: all)"
     )
 
-    def test_text(self) -> str:
+    def describe(self) -> str:
         raise NotImplementedError
 
     @property
     def label(self) -> str:
-        return self.name or self.test_text()
+        return self.name or self.describe()
 
     def applies_to(self, method: str) -> bool:
         return self.methods is None or method in self.methods
@@ -90,14 +90,14 @@ class _Requirement(BaseModel):
 class ReachesOrbit(_Requirement):
     kind: Literal["reaches_orbit"] = "reaches_orbit"
 
-    def test_text(self) -> str:
+    def describe(self) -> str:
         return "reaches orbit (MECO, perigee > 0)"
 
 
 class InTargetBox(_Requirement):
     kind: Literal["in_target_box"] = "in_target_box"
 
-    def test_text(self) -> str:
+    def describe(self) -> str:
         return "inside the eq. 4.9 box"
 
 
@@ -106,10 +106,9 @@ class ApsidesWithin(_Requirement):
     perigee_tolerance_nmi: float = Field(PERIGEE_TOLERANCE_NMI, gt=0.0, le=1000.0)
     apogee_tolerance_nmi: float = Field(APOGEE_TOLERANCE_NMI, gt=0.0, le=1000.0)
 
-    def test_text(self) -> str:
+    def describe(self) -> str:
         return (
-            f"perigee within +-{self.perigee_tolerance_nmi:g} nmi, apogee within "
-            f"+-{self.apogee_tolerance_nmi:g} nmi"
+            f"apsides within +-{self.perigee_tolerance_nmi:g} / +-{self.apogee_tolerance_nmi:g} nmi"
         )
 
 
@@ -117,7 +116,7 @@ class InjectedWeight(_Requirement):
     kind: Literal["injected_weight"] = "injected_weight"
     min_injected_weight_lb: float = Field(MIN_INJECTED_WEIGHT_LB, ge=0.0, le=1e6)
 
-    def test_text(self) -> str:
+    def describe(self) -> str:
         return f"injected weight >= {self.min_injected_weight_lb:,.0f} lb"
 
 
@@ -125,7 +124,7 @@ class LossVsOptimum(_Requirement):
     kind: Literal["loss_vs_optimum"] = "loss_vs_optimum"
     max_loss_lb: float = Field(MAX_LOSS_LB, ge=-1e6, le=1e6)
 
-    def test_text(self) -> str:
+    def describe(self) -> str:
         return f"loss vs the paired optimum <= {self.max_loss_lb:,.0f} lb"
 
     def applies_to(self, method: str) -> bool:
@@ -146,7 +145,7 @@ class ColumnTest(_Requirement):
             raise ValueError(f"unknown result column {v[:64]!r}; known: {known}")
         return v
 
-    def test_text(self) -> str:
+    def describe(self) -> str:
         return f"{self.column} {self.op} {self.value:g}"
 
     def applies_to(self, method: str) -> bool:

@@ -21,8 +21,9 @@ with a 25,000 ft correlation length); the cases are a random sample of the input
 interval shown, and below `MIN_CASES` cases none is given.
 
 Outcomes: injected weight, loss against the paired optimum, apsis errors (runs that reached
-orbit), and the out-of-box and failure indicators (1 = outside the box or failed / 0, over the
-finished runs). A constant outcome has no sensitivity (noted).
+orbit), and the out-of-box and failure indicators over the finished runs (`out_of_box`: 1 =
+failed or outside the eq. 4.9 box; `failed`: 1 = failed, timed out or ended without reaching
+orbit). A constant outcome has no sensitivity (noted).
 
 Failure attribution (per method): the "bad" runs (failed, timed out, or outside the eq. 4.9
 box) against the rest, per variable: the two-sample Kolmogorov-Smirnov statistic and p-value
@@ -170,7 +171,7 @@ def outcome_value(run: RunRecord, outcome: str) -> float | None:
     if run.status not in ("done", "failed", "timeout"):
         return None
     if outcome == "failed":
-        return float(run.status != "done")
+        return float(not run.reached_orbit)
     if outcome == "out_of_box":
         return float(not (run.status == "done" and run.in_target_box))
     if not run.reached_orbit:

@@ -336,7 +336,7 @@ def tolerance_values(
     for m in methods:
         mine = [r for r in runs if r.method == m and r.status not in _NOT_RUN]
         for col in TOLERANCE_COLUMNS:
-            if col == "loss_vs_optimum_lb" and m == "optimize":
+            if col == "loss_vs_optimum_lb" and (m == "optimize" or "optimize" not in methods):
                 continue
             vals = []
             for r in mine:

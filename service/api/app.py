@@ -19,7 +19,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse
 
-from service.api import deps, export, metrics, routes_campaigns, routes_runs
+from service.api import deps, export, metrics, routes_campaigns, routes_runs, routes_verdicts
 from service.api.auth import BearerAuth
 from service.api.limits import BodyLimit
 from service.api.schemas import Health
@@ -95,7 +95,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.metrics = metrics.registry(engine)
     app.include_router(health_router)
     app.include_router(health_router, prefix=API_PREFIX)
-    for module in (routes_campaigns, routes_runs, export):
+    for module in (routes_campaigns, routes_runs, routes_verdicts, export):
         app.include_router(module.router, prefix=API_PREFIX)
     app.include_router(metrics.router)
     app.include_router(dashboard_router)

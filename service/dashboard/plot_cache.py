@@ -39,7 +39,7 @@ class PlotCache:
         self.entries = entries
         self._pngs: OrderedDict[tuple[str, int, str, str], bytes] = OrderedDict()
         self._lock = threading.Lock()  # guards _pngs
-        self._render_lock = threading.Lock()  # one matplotlib render at a time
+        self.render_lock = threading.Lock()  # one matplotlib render at a time
 
     def _get(self, key: tuple[str, int, str, str]) -> bytes | None:
         with self._lock:
@@ -56,7 +56,7 @@ class PlotCache:
         png = self._get(key)
         if png is not None:
             return png
-        with self._render_lock:
+        with self.render_lock:
             png = self._get(key)
             if png is None:
                 png = render(name, load_campaign_data(engine, campaign_id, data_dir, methods))

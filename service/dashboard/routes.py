@@ -17,6 +17,12 @@ from fastapi.responses import FileResponse
 from service.api.deps import CampaignId, EngineDep, SettingsDep, campaign_or_404
 from service.campaign_plots import PLOT_NAMES, NoPlotData
 from service.dashboard.plot_cache import PlotCache, plot_version
+from service.verdict_plots import (
+    VERDICT_PLOT_NAMES,
+    cached_sensitivity,
+    render_verdict_plot,
+    runs_version,
+)
 from worker.methods import METHODS
 
 STATIC_DIR = Path(__file__).resolve().parent / "static"
@@ -80,10 +86,14 @@ def campaign_plot(
     if_none_match: Annotated[str | None, Header()] = None,
 ) -> Response:
     """One of the thesis' plots of a campaign (`profiles`, `weights`, `apsides`,
-    `dispersions`), drawn again only when a run finished since the last drawing (ETag)."""
-    if name not in PLOT_NAMES:
-        raise HTTPException(404, f"no plot {name[:64]!r}; known: {', '.join(PLOT_NAMES)}")
+    `dispersions`) or a verdict plot (`sensitivity`, `convergence`), drawn again only when a
+    run finished since the last drawing (ETag)."""
+    if name not in PLOT_NAMES + VERDICT_PLOT_NAMES:
+        known = ", ".join(PLOT_NAMES + VERDICT_PLOT_NAMES)
+        raise HTTPException(404, f"no plot {name[:64]!r}; known: {known}")
     camp = campaign_or_404(eng, campaign_id)
+    if name in VERDICT_PLOT_NAMES:
+        return _verdict_plot(eng, campaign_id, name, if_none_match)
     version = plot_version(eng, campaign_id)
     etag = f'"{campaign_id}-{name}-{version}"'
     headers = {"ETag": etag, "Cache-Control": "no-cache"}
@@ -95,3 +105,28 @@ def campaign_plot(
     except NoPlotData as exc:
         raise HTTPException(404, f"campaign {campaign_id}: {exc}") from None
     return Response(png, media_type="image/png", headers=headers)
+
+
+def _verdict_plot(eng: EngineDep, campaign_id: int, name: str,
+                  if_none_match: str | None) -> Response:  # fmt: skip
+    etag = f'"{campaign_id}-{name}-{runs_version(eng, campaign_id)}"'
+    headers = {"ETag": etag, "Cache-Control": "no-cache"}
+    if if_none_match == etag:
+        return Response(status_code=304, headers=headers)
+    key = (str(eng.url), campaign_id, name, etag)
+    png = _verdict_pngs.get(key)
+    if png is None:
+        try:
+            if name == "sensitivity":
+                cached_sensitivity(eng, campaign_id)  # the analysis outside the render lock
+            with plot_cache.render_lock:  # one matplotlib render at a time
+                png = render_verdict_plot(name, eng, campaign_id)
+        except NoPlotData as exc:
+            raise HTTPException(404, f"campaign {campaign_id}: {exc}") from None
+        _verdict_pngs[key] = png
+        while len(_verdict_pngs) > 32:
+            _verdict_pngs.pop(next(iter(_verdict_pngs)))
+    return Response(png, media_type="image/png", headers=headers)
+
+
+_verdict_pngs: dict[tuple[str, int, str, str], bytes] = {}

@@ -306,6 +306,7 @@ async function refresh() {
     const wait = Math.max(PLOT_MIN_INTERVAL_MS, PLOT_COST_FACTOR * state.plotCostMs);
     const due = Date.now() - state.plotsAt >= wait;
     if (finished !== state.plotsFinished && (due || !active)) refreshPlots(finished);
+    await refreshVerdicts(base, finished, active); // verdicts.js: its own change checks
   } catch (err) {
     showError(err); // and try again: nothing shown is left stale
     state.timer = setTimeout(refresh, POLL_MS * 2);
