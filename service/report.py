@@ -2,8 +2,9 @@
 
 `build_report(engine, campaign_id, data_dir, out_dir)` writes `index.html` beside the PNGs of
 `service.campaign_plots` (`profiles.png`, `weights.png`, `apsides.png`, `dispersions.png`: the
-same plots the dashboard shows), the per-method table with the thesis' figures beside it, and
-the failed runs with their reasons.
+same plots the dashboard shows), the per-method table with the thesis' figures beside it, the
+verdict sections (service.report_verdicts: verdicts, sensitivity, convergence, failure
+attribution) and the failed runs with their reasons.
 """
 
 import html
@@ -14,6 +15,7 @@ import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
 from service.campaign_plots import PLOT_NAMES, NoPlotData, load_campaign_data, render
+from service.report_verdicts import verdict_sections
 from worker.db import Campaign, Run
 from worker.stats import THESIS_FIGURES, MethodStats, method_stats
 
@@ -77,6 +79,7 @@ def build_report(engine: Engine, campaign_id: int, data_dir: Path, out_dir: Path
 td,th{{border:1px solid #ccc;padding:3px 6px;text-align:right}}img{{max-width:100%}}</style>
 </head><body><h1>{title}</h1><p>seed {camp.seed}, status {html.escape(camp.status)}</p>
 <h2>Per-method results</h2>{_table(stats)}
+{verdict_sections(engine, campaign_id, data_dir, out_dir)}
 {sections}<h2>Failed runs ({len(failed)})</h2><table><tr><th>case</th><th>method</th><th>status</th>
 <th>reason</th></tr>{fail_rows}</table></body></html>"""
     index = out_dir / "index.html"

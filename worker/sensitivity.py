@@ -26,10 +26,10 @@ failed or outside the eq. 4.9 box; `failed`: 1 = failed, timed out or ended with
 orbit). A constant outcome has no sensitivity (noted).
 
 Failure attribution (per method): the "bad" runs (failed, timed out, or outside the eq. 4.9
-box) against the rest, per variable: the two-sample Kolmogorov-Smirnov statistic and p-value
-(scipy.stats.ks_2samp), the bad cases' mean percentile rank among all cases and their share in
-the 5% tails; and the worst runs with their most extreme draws, their MCAP log and the
-`campaign rerun` command.
+box; when every run is outside the box, those that reached no orbit) against the rest, per
+variable: the two-sample Kolmogorov-Smirnov statistic and p-value (scipy.stats.ks_2samp), the
+bad cases' mean percentile rank among all cases and their share in the 5% tails; and the worst
+runs with their most extreme draws, their MCAP log and the `campaign rerun` command.
 """
 
 import math
@@ -147,7 +147,8 @@ def _quiet_single_thread() -> Iterator[None]:
 
     fmt = warnings.formatwarning
     try:
-        with warnings.catch_warnings(), threadpool_limits(1):
+        # record=True: SALib's own simplefilter("once") cannot bring its notices back out
+        with warnings.catch_warnings(record=True), threadpool_limits(1):
             warnings.simplefilter("ignore")
             yield
     finally:
@@ -260,6 +261,10 @@ def _bad(run: RunRecord) -> bool:
     return run.status in ("failed", "timeout") or (run.status == "done" and not run.in_target_box)
 
 
+def _no_orbit(run: RunRecord) -> bool:
+    return not run.reached_orbit
+
+
 def _reason(run: RunRecord) -> str:
     if run.status != "done":
         return f"{run.status}: {run.failure_reason or ''}".strip()
@@ -298,11 +303,15 @@ def attribution(
             and r.status in ("done", "failed", "timeout")
             and r.case_index in row_of
         ]
-        bad = [r for r in fin if _bad(r)]
-        good_rows = [row_of[r.case_index] for r in fin if not _bad(r)]
+        is_bad = _bad
+        note = f"{sum(map(_bad, fin))} of {len(fin)} finished runs failed or ended outside the box"
+        if fin and all(map(_bad, fin)) and not all(r.reached_orbit for r in fin):
+            is_bad = _no_orbit  # every run misses the box: what keeps some from orbit?
+            note += f"; compared: the {sum(map(_no_orbit, fin))} that reached no orbit"
+        bad = [r for r in fin if is_bad(r)]
+        good_rows = [row_of[r.case_index] for r in fin if not is_bad(r)]
         bad_rows = [row_of[r.case_index] for r in bad]
         tails: list[VariableTail] = []
-        note = f"{len(bad)} of {len(fin)} finished runs failed or ended outside the box"
         if bad and good_rows and pct is not None:
             for j, c in enumerate(cols):
                 ks = ks_2samp(x[bad_rows, c], x[good_rows, c])
@@ -325,7 +334,7 @@ def attribution(
             if pct is not None:
                 p = pct[row_of[r.case_index]]
                 order = np.argsort(-np.abs(p - 50.0))[:3]
-                extreme = [f"{INPUTS[cols[j]]} at {p[j]:.0f}th percentile" for j in order]
+                extreme = [f"{INPUTS[cols[j]]} at percentile {p[j]:.0f}" for j in order]
             worst.append(
                 WorstCase(
                     case_index=r.case_index,
