@@ -85,3 +85,20 @@ def wait_plots_loaded(page: Page, timeout_s: float = 60.0) -> list[dict[str, Any
              width: f.querySelector('img').naturalWidth,
              height: f.querySelector('img').naturalHeight}))"""
     ))  # fmt: skip
+
+
+def wait_verdict_panels(page: Page, timeout_s: float = 120.0) -> list[dict[str, Any]]:
+    """Wait until the verdict table is filled and the sensitivity and convergence images are
+    shown; returns the images' sizes."""
+    page.wait_for_selector("#v-table tbody tr[data-verdict]", timeout=timeout_s * 1000)
+    page.wait_for_function(
+        """() => [...document.querySelectorAll('figure[data-vplot]')].every((f) => {
+             const i = f.querySelector('img');
+             return !i.hidden && i.complete && i.naturalWidth > 0; })""",
+        timeout=timeout_s * 1000,
+    )
+    return list(page.evaluate(
+        """() => [...document.querySelectorAll('figure[data-vplot]')].map((f) => ({
+             name: f.dataset.vplot, src: f.querySelector('img').src,
+             width: f.querySelector('img').naturalWidth}))"""
+    ))  # fmt: skip

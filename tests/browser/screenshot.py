@@ -5,7 +5,7 @@
 starts `ascent serve --with-worker` on a free port with its data in a temporary directory,
 submits `--cases` cases of the thesis preset with `--methods` from the dashboard's form in
 headless Chromium (the machinery of the browser test, `browserlib`), waits until the campaign
-page shows "done" and all its plots, and saves the page. Prints the campaign's wall time.
+page shows "done", all its plots and the verdict panels, and saves the page. Prints the campaign's wall time.
 """
 
 import argparse
@@ -16,7 +16,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: servers
 
-from browserlib import campaign_from_form, chromium, wait_finished, wait_plots_loaded  # noqa: E402
+from browserlib import (  # noqa: E402
+    campaign_from_form,
+    chromium,
+    wait_finished,
+    wait_plots_loaded,
+    wait_verdict_panels,
+)
 from servers import AscentServer  # noqa: E402
 
 
@@ -43,6 +49,7 @@ def main() -> int:
         status = wait_finished(page, args.timeout_s)
         wall_s = time.perf_counter() - t0
         wait_plots_loaded(page)
+        wait_verdict_panels(page)
         page.wait_for_timeout(500)
         args.out.parent.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(args.out), full_page=True)
