@@ -62,7 +62,7 @@ OUTCOMES = (
     "out_of_box",
     "failed",
 )
-MIN_CASES = 20
+MIN_CASES = 30  # SALib delta: at least 3 classes of 10 cases (its minimum class size)
 NUM_RESAMPLES = 50  # SALib delta bootstrap resamples (its default is 100; cost is linear)
 CONF_LEVEL = 0.95
 SALIB_SEED = 20_070_771  # SALib reseeds numpy's global generator with it: fixed, reproducible
@@ -181,8 +181,9 @@ def outcome_value(run: RunRecord, outcome: str) -> float | None:
     return None if v is None else float(v)
 
 
-def indices(x: np.ndarray, y: np.ndarray, names: list[str]) -> list[VariableIndex]:
-    """delta (with interval), PAWN and Spearman of y against each column of x."""
+def indices(x: np.ndarray, y: np.ndarray, names: list[str]) -> tuple[list[VariableIndex], str]:
+    """delta (with interval), PAWN and Spearman of y against each column of x, largest delta
+    first; and SALib's note when it could not give a delta."""
     from SALib.analyze import delta, pawn
 
     problem = {
@@ -214,7 +215,9 @@ def indices(x: np.ndarray, y: np.ndarray, names: list[str]) -> list[VariableInde
                     spearman_p_value=_num(pv),
                 )
             )
-    return sorted(out, key=lambda v: -1.0 if v.delta is None else -v.delta)
+    missing = [n for n in d.get("notes", []) if n and "differs" not in n]
+    note = f"SALib delta: {missing[0]}" if missing and any(v.delta is None for v in out) else ""
+    return sorted(out, key=lambda v: -1.0 if v.delta is None else -v.delta), note[:300]
 
 
 def _num(v: object) -> float | None:
@@ -250,7 +253,7 @@ def outcome_sensitivity(
             elif not cols:
                 note = "no dispersed variable"
             else:
-                idx = indices(xs[:, cols], y, [INPUTS[c] for c in cols])
+                idx, note = indices(xs[:, cols], y, [INPUTS[c] for c in cols])
             out.append(
                 OutcomeSensitivity(method=m, outcome=oc, cases=len(rows), note=note, indices=idx)
             )

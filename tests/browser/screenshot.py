@@ -5,7 +5,8 @@
 starts `ascent serve --with-worker` on a free port with its data in a temporary directory,
 submits `--cases` cases of the thesis preset with `--methods` from the dashboard's form in
 headless Chromium (the machinery of the browser test, `browserlib`), waits until the campaign
-page shows "done", all its plots and the verdict panels, and saves the page. Prints the campaign's wall time.
+page shows "done", all its plots and the verdict panels, and saves the page. Prints the
+campaign's wall time.
 """
 
 import argparse

@@ -9,11 +9,13 @@ from browserlib import campaign_from_form, chromium, wait_finished, wait_verdict
 from campaign_testlib import FAST_SETTINGS
 from servers import AscentServer
 
-CASES = 20
+CASES = 30  # the fewest that give SALib's delta
 REQUIREMENTS = [
     {"kind": "in_target_box"},  # open loop never lands in the 0.01 nmi box: not met
     {"kind": "column", "column": "wall_time_s", "op": ">=", "value": 0.0, "probability": 0.9,
-     "confidence": 0.9, "name": "any wall time"},  # 20 of 20 pass: 22 would show it
+     "confidence": 0.95, "name": "any wall time"},  # 30 of 30 pass: 29 show it: met
+    {"kind": "column", "column": "wall_time_s", "op": ">=", "value": 0.0, "probability": 0.99,
+     "confidence": 0.9, "name": "any wall time, 99%"},  # needs 230 clean cases: undecided
 ]  # fmt: skip
 
 
@@ -41,14 +43,20 @@ def test_verdict_panels(server, tmp_path):
         )
         api = httpx.get(f"{server.url}/api/v1/campaigns/{cid}/verdicts").json()["verdicts"]
         assert [r[0] for r in rows] == [v["requirement"] for v in api]
-        box, anytime = rows
-        assert box[8] == "not met" and anytime[8] == "undecided"
-        assert anytime[3] == str(CASES) and anytime[9] == "2 more cases would decide it"
-        assert anytime[7] == f"{100 * api[1]['lower_bound']:.3f} % @ 90 %"
+        box, anytime, strict = rows
+        assert strict[8] == "undecided" and strict[9] == "200 more cases would decide it"
+        assert box[8] == "not met" and anytime[8] == "met"
+        assert anytime[3] == str(CASES) and anytime[9] == "decided"
+        assert anytime[7] == f"{100 * api[1]['lower_bound']:.3f} % @ 95 %"
         colours = page.eval_on_selector_all(
             "#v-table tbody td .badge", "bs => bs.map(b => getComputedStyle(b).backgroundColor)"
         )
-        assert colours[0] != colours[1]  # red for not met, grey for undecided
+        assert len(set(colours)) == 3  # red not met, green met, grey undecided
+
+        deltas = page.eval_on_selector_all(
+            "#d-table tbody td:nth-child(4) div", "ds => ds.map(d => d.textContent)"
+        )
+        assert deltas and all("δ 0." in d for d in deltas), deltas  # numbers, with intervals
 
         drivers = page.inner_text("#d-table")
         assert "δ" in drivers and "±" in drivers

@@ -106,7 +106,7 @@ def test_planted_effect_tops_the_sensitivity_ranking(store):
         "atmosphere": {"enabled": False},
     }
     req = [{"kind": "column", "column": "propellant_fraction", "op": "<=", "value": 0.0}]
-    cid = store.create(30, ["openloop"], seed=5, dispersions=disp, requirements=req)
+    cid = store.create(40, ["openloop"], seed=5, dispersions=disp, requirements=req)
     run_all(store, cid)
     s = campaign_sensitivity(store.engine, cid)
     by = {o.outcome: o for o in s.outcomes}
@@ -117,7 +117,7 @@ def test_planted_effect_tops_the_sensitivity_ranking(store):
     others = by["injected_weight_lb"].indices[1:]
     assert all((o.delta or 0) + (o.delta_conf or 0) < top.delta for o in others)
     v = campaign_verdicts(store.engine, cid)
-    assert v.verdicts[0].verdict == "not met" and v.verdicts[0].failures == 30
+    assert v.verdicts[0].verdict == "not met" and v.verdicts[0].failures == 40
 
 
 def test_bad_requirements_name_the_field():
