@@ -64,7 +64,7 @@ def _sensitivity(s: SensitivityOut) -> Figure:
     methods = list(dict.fromkeys(o.method for o in s.outcomes))
     if not methods or not s.inputs:
         raise NoPlotData("no sensitivity yet")
-    fig = Figure(figsize=(9.5, 1.0 + 0.9 * len(OUTCOMES) * (0.55 + 0.22 * len(methods))),
+    fig = Figure(figsize=(9.5, 1.2 + len(OUTCOMES) * (0.55 + 0.3 * len(methods))),
                  layout="constrained")  # fmt: skip
     axes = fig.subplots(len(OUTCOMES), 1, squeeze=False)[:, 0]
     img = None

@@ -217,7 +217,7 @@ def indices(x: np.ndarray, y: np.ndarray, names: list[str]) -> tuple[list[Variab
             )
     missing = [n for n in d.get("notes", []) if n and "differs" not in n]
     note = f"SALib delta: {missing[0]}" if missing and any(v.delta is None for v in out) else ""
-    return sorted(out, key=lambda v: -1.0 if v.delta is None else -v.delta), note[:300]
+    return sorted(out, key=lambda v: math.inf if v.delta is None else -v.delta), note[:300]
 
 
 def _num(v: object) -> float | None:
@@ -245,7 +245,7 @@ def outcome_sensitivity(
             y = np.array([v for _, v in pairs if v is not None], dtype=float)
             xs = x[rows]
             cols = _varying(xs) if len(rows) else []
-            note, idx = "", []
+            note, idx = "", list[VariableIndex]()
             if len(rows) < MIN_CASES:
                 note = f"{len(rows)} cases: too few (at least {MIN_CASES})"
             elif np.ptp(y) == 0:

@@ -88,13 +88,14 @@ def wait_plots_loaded(page: Page, timeout_s: float = 60.0) -> list[dict[str, Any
 
 
 def wait_verdict_panels(page: Page, timeout_s: float = 120.0) -> list[dict[str, Any]]:
-    """Wait until the verdict table is filled and the sensitivity and convergence images are
-    shown; returns the images' sizes."""
+    """Wait until the verdict table is filled and the sensitivity and convergence images drawn
+    for the latest number of finished runs are shown; returns the images' sizes."""
     page.wait_for_selector("#v-table tbody tr[data-verdict]", timeout=timeout_s * 1000)
     page.wait_for_function(
         """() => [...document.querySelectorAll('figure[data-vplot]')].every((f) => {
              const i = f.querySelector('img');
-             return !i.hidden && i.complete && i.naturalWidth > 0; })""",
+             return f.dataset.finished === document.body.dataset.finished
+               && !i.hidden && i.complete && i.naturalWidth > 0; })""",
         timeout=timeout_s * 1000,
     )
     return list(page.evaluate(

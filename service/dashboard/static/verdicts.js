@@ -53,6 +53,7 @@ function loadVerdictPlots(base, finished) {
       img.parentElement.href = next.src;
       img.hidden = false;
       holder.textContent = "";
+      fig.dataset.finished = finished; // the finished runs the shown image was drawn for
     };
     next.onerror = () => { if (img.hidden) holder.textContent = "not available yet"; };
     next.src = url;
