@@ -183,7 +183,8 @@ def outcome_value(run: RunRecord, outcome: str) -> float | None:
 
 def indices(x: np.ndarray, y: np.ndarray, names: list[str]) -> tuple[list[VariableIndex], str]:
     """delta (with interval), PAWN and Spearman of y against each column of x, largest delta
-    first; and SALib's note when it could not give a delta."""
+    first; and a note naming the variables SALib gave no delta for (too few distinct values
+    per class)."""
     from SALib.analyze import delta, pawn
 
     problem = {
@@ -215,8 +216,8 @@ def indices(x: np.ndarray, y: np.ndarray, names: list[str]) -> tuple[list[Variab
                     spearman_p_value=_num(pv),
                 )
             )
-    missing = [n for n in d.get("notes", []) if n and "differs" not in n]
-    note = f"SALib delta: {missing[0]}" if missing and any(v.delta is None for v in out) else ""
+    missing = [v.variable for v in out if v.delta is None]
+    note = f"SALib gave no delta for {', '.join(missing)}" if missing else ""
     return sorted(out, key=lambda v: math.inf if v.delta is None else -v.delta), note[:300]
 
 
