@@ -49,8 +49,10 @@ from worker.faults import fault_point
 from worker.heartbeat import Heartbeat
 from worker.methods import MethodSettings, RunFailed, run_method
 from worker.prepare import (  # noqa: F401 - the campaign API, re-exported
+    ExtendRefused,
     campaign_for_key,
     create_campaign,
+    extend_campaign,
     prepare_step,
     resolve_settings,
     sampled_cases,
@@ -61,6 +63,8 @@ ProgressFn = Callable[[], None]
 
 
 # --- campaigns (stored and prepared in worker.prepare) -------------------------------------------
+
+
 def load_definition(engine: Engine, campaign_id: int) -> CampaignDefinition:
     with engine.begin() as conn:
         raw = conn.execute(

@@ -220,6 +220,63 @@ def prepare_step(engine: Engine, cid: int, chunk: int = CHUNK_CASES) -> str | No
     return f"sampling campaign {cid}: {stop} of {n} cases"
 
 
+class ExtendRefused(ValueError):
+    """A campaign that cannot be extended (survey, Latin hypercube, cancelled, too large)."""
+
+    def __init__(self, field: str, msg: str) -> None:
+        super().__init__(msg)
+        self.field = field
+
+
+def extend_campaign(engine: Engine, campaign_id: int, more_cases: int, max_cases: int,
+                    sample: bool = True) -> int:  # fmt: skip
+    """Add cases k = n .. n + more_cases - 1 to a stored campaign and queue their runs; returns
+    the new number of cases. Random draws depend only on (seed, k), so the extended campaign's
+    cases are those of a campaign created that large from the start. The campaign goes back to
+    being prepared (`prepared_at` cleared, `cases_ready` kept): with `sample` the new cases are
+    sampled here, else a worker samples them (`prepare_step`, as after a submit).
+
+    Refused (ExtendRefused) for a survey (its 27 cases are the whole design), for Latin
+    hypercube sampling (the hypercube of n cases is not the first n rows of one of n + N:
+    every stratum would change, so the cases flown would no longer be those of any LHS
+    design), for a cancelled or failed campaign and past `max_cases`."""
+    if more_cases < 1:
+        raise ExtendRefused("cases", "at least 1 more case")
+    with engine.begin() as conn:
+        row = conn.execute(
+            sa.select(Campaign.status, Campaign.n_cases, Campaign.definition)
+            .where(Campaign.id == campaign_id).with_for_update()
+        ).one()  # fmt: skip
+        d = CampaignDefinition.model_validate(row.definition)
+        if d.kind == "survey":
+            raise ExtendRefused("cases", f"campaign {campaign_id} is a survey: its 27 cases are "
+                                "the whole design; nothing to extend")  # fmt: skip
+        if d.dispersions.sampling == "lhs":
+            raise ExtendRefused("cases", (
+                f"campaign {campaign_id} uses Latin hypercube sampling (dispersions.sampling = "
+                "lhs): its strata depend on the number of cases, so added cases would not make "
+                "an LHS design; create a new campaign with more cases (or use sampling = random)"
+            ))
+        if row.status in (CampaignStatus.CANCELLED.value, CampaignStatus.FAILED.value):
+            raise ExtendRefused("cases", f"campaign {campaign_id} is {row.status}")
+        n, total = int(row.n_cases), int(row.n_cases) + more_cases
+        if total > max_cases:
+            raise ExtendRefused("cases", f"{n} + {more_cases} cases: at most {max_cases} per "
+                                "campaign (ASCENT_MAX_CASES)")  # fmt: skip
+        new = d.model_copy(update={"cases": total})
+        status = (CampaignStatus.RUNNING.value if row.status == CampaignStatus.RUNNING.value
+                  else CampaignStatus.QUEUED.value)  # fmt: skip
+        conn.execute(
+            sa.update(Campaign).where(Campaign.id == campaign_id)
+            .values(n_cases=total, definition=new.model_dump(mode="json"), status=status,
+                    prepared_at=None, updated_at=utcnow())
+        )  # fmt: skip
+    if sample:
+        while prepare_step(engine, campaign_id) is not None:
+            pass
+    return total
+
+
 def check_first_case(d: CampaignDefinition) -> None:
     """Sample case 0 alone (milliseconds): a definition whose draws break the case model is
     refused at submit (ValidationError / ValueError) rather than failed later in the worker."""
