@@ -220,6 +220,13 @@ def prepare_step(engine: Engine, cid: int, chunk: int = CHUNK_CASES) -> str | No
     return f"sampling campaign {cid}: {stop} of {n} cases"
 
 
+LHS_EXTEND_REFUSED = (
+    "campaign {id} uses Latin hypercube sampling (dispersions.sampling = lhs): its strata "
+    "depend on the number of cases, so added cases would not make an LHS design; create a new "
+    "campaign with more cases (or use sampling = random)"
+)
+
+
 class ExtendRefused(ValueError):
     """A campaign that cannot be extended (survey, Latin hypercube, cancelled, too large)."""
 
@@ -252,14 +259,7 @@ def extend_campaign(engine: Engine, campaign_id: int, more_cases: int, max_cases
             raise ExtendRefused("cases", f"campaign {campaign_id} is a survey: its 27 cases are "
                                 "the whole design; nothing to extend")  # fmt: skip
         if d.dispersions.sampling == "lhs":
-            raise ExtendRefused(
-                "cases",
-                (
-                    f"campaign {campaign_id} uses Latin hypercube sampling (dispersions.sampling = "
-                    "lhs): its strata depend on the number of cases, so added cases would not make "
-                    "an LHS design; create a new campaign with more cases (or use sampling = random)"
-                ),
-            )
+            raise ExtendRefused("cases", LHS_EXTEND_REFUSED.format(id=campaign_id))
         if row.status in (CampaignStatus.CANCELLED.value, CampaignStatus.FAILED.value):
             raise ExtendRefused("cases", f"campaign {campaign_id} is {row.status}")
         n, total = int(row.n_cases), int(row.n_cases) + more_cases
