@@ -62,7 +62,7 @@ def compiler_identity(cc: str) -> str:
 
 
 @cache
-def _sources_digest() -> str:
+def sources_digest() -> str:
     """SHA-256 of sim_core's Python sources and data files (names and contents)."""
     h = hashlib.sha256()
     for p in sorted(_SIM_CORE.rglob("*")):
@@ -75,7 +75,7 @@ def _sources_digest() -> str:
 def code_identity(compiler_id: str, flags: Sequence[str] = CFLAGS) -> str:
     """Everything that determines a library's code, but its own name and key: sim_core's
     sources and data, the CasADi version, the compiler identity and the flags."""
-    return "\n".join((_sources_digest(), ca.CasadiMeta.version(), compiler_id, " ".join(flags)))
+    return "\n".join((sources_digest(), ca.CasadiMeta.version(), compiler_id, " ".join(flags)))
 
 
 def library_key(name: str, key: str = "", compiler_id: str | None = None,

@@ -27,21 +27,14 @@ import numpy as np
 from sim_core import codegen
 
 T = TypeVar("T")
-PACKAGE_DIR = Path(__file__).resolve().parent
 DIGEST_BYTES = 32  # the SHA-256 of the payload, at the head of each entry
 
 
 @cache
 def source_digest() -> str:
-    """Hash of the sim_core sources and data files and the library versions (per process)."""
-    h = hashlib.sha256()
-    for path in sorted(PACKAGE_DIR.rglob("*")):
-        if path.is_file() and "__pycache__" not in path.parts and path.suffix != ".pyc":
-            h.update(str(path.relative_to(PACKAGE_DIR)).encode() + b"\0")
-            h.update(path.read_bytes() + b"\0")
+    """Hash of the sim_core sources and data files (codegen's) and the library versions."""
     versions = f"casadi {ca.CasadiMeta.version()} numpy {np.__version__} {platform.machine()}"
-    h.update(versions.encode())
-    return h.hexdigest()
+    return hashlib.sha256((codegen.sources_digest() + versions).encode()).hexdigest()
 
 
 def entry_path(name: str, parts: tuple[object, ...]) -> Path:
