@@ -9,7 +9,7 @@ import json
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -92,18 +92,13 @@ def _fly(args: argparse.Namespace) -> tuple[FlightResult, dict[str, object]]:
 def _guided(
     case: Case, aero: AeroTables | None, args: argparse.Namespace
 ) -> tuple[FlightResult, dict[str, object]]:
-    from sim_core.guidance_pc import GuidanceFailed, fly_pc
+    from sim_core.guidance_pc import fly_pc
     from sim_core.guidance_pc_optimal import fly_pc_optimal
 
     fly = fly_pc if args.method == "pc" else fly_pc_optimal
     print("flying with guidance (the first run builds and compiles the inner loop: a few "
           "minutes once, cached in ~/.cache/ascent)...", file=sys.stderr)  # fmt: skip
-    try:
-        r = fly(case, args.step_s, aero)
-    except GuidanceFailed as exc:
-        raise UserError(f"guidance failed: {exc.reason}") from None
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
+    r = _flown(lambda: fly(case, args.step_s, aero))
     g = r.details.get("guidance", [])
     n = len(g) if isinstance(g, list) else 0
     recoveries = sum(len(e.get("recoveries", [])) for e in g) if isinstance(g, list) else 0
@@ -114,44 +109,47 @@ def _nn(
     case: Case, aero: AeroTables | None, args: argparse.Namespace
 ) -> tuple[FlightResult, dict[str, object]]:
     from service.cli_nn import load_model_or_error
-    from sim_core.guidance_nn import THESIS, GuidanceFailed, NNOptions, fly_nn
+    from sim_core.guidance_nn import THESIS, NNOptions, fly_nn
 
     model = load_model_or_error(args.model)
     options = THESIS if args.method == "nn-thesis" else NNOptions()
-    try:
-        r = fly_nn(case, model, args.step_s, aero, options, args.method)
-    except GuidanceFailed as exc:
-        raise UserError(f"guidance failed: {exc.reason}") from None
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
-    g = r.details.get("guidance", [])
-    phases = [e.get("phase") for e in g] if isinstance(g, list) else []
-    return r, {"guidance_intervals": len(phases),
-               "phases": {p: phases.count(p) for p in dict.fromkeys(phases)},
-               "model_sha256": model.content_sha256}  # fmt: skip
+    r = _flown(lambda: fly_nn(case, model, args.step_s, aero, options, args.method))
+    return r, _phases(r) | {"model_sha256": model.content_sha256}
 
 
 def _peg(
     case: Case, aero: AeroTables | None, args: argparse.Namespace
 ) -> tuple[FlightResult, dict[str, object]]:
-    from sim_core.guidance_peg import GuidanceFailed, PegOptions, fly_peg
+    from sim_core.guidance_peg import PegOptions, fly_peg
 
     q = args.peg_delay_dynamic_pressure_psf
     if not (math.isfinite(q) and 0.0 < q <= 1000.0):
         raise UserError("--peg-delay-dynamic-pressure-psf: must be within 0..1000 psf (above 0)")
     options = PegOptions(delayed=args.method == "peg-delayed", delay_dynamic_pressure_psf=q)
+    r = _flown(lambda: fly_peg(case, args.step_s, aero, options))
+    g = r.details.get("guidance", [])
+    held = sum(1 for e in g if e.get("note")) if isinstance(g, list) else 0
+    return r, _phases(r) | {"held_cycles": held}
+
+
+def _flown(fly: Callable[[], FlightResult]) -> FlightResult:
+    """A guided flight; its failure (or a bad case) as a one-line user error."""
+    from sim_core.guidance_pc import GuidanceFailed
+
     try:
-        r = fly_peg(case, args.step_s, aero, options)
+        return fly()
     except GuidanceFailed as exc:
         raise UserError(f"guidance failed: {exc.reason}") from None
     except ValueError as exc:
         raise UserError(str(exc)) from None
+
+
+def _phases(r: FlightResult) -> dict[str, object]:
+    """The number of guidance intervals of a flight and how many of each phase."""
     g = r.details.get("guidance", [])
     phases = [e.get("phase") for e in g] if isinstance(g, list) else []
-    held = sum(1 for e in g if e.get("note")) if isinstance(g, list) else 0
-    return r, {"guidance_intervals": len(phases),
-               "phases": {p: phases.count(p) for p in dict.fromkeys(phases)},
-               "held_cycles": held}  # fmt: skip
+    return {"guidance_intervals": len(phases),
+            "phases": {p: phases.count(p) for p in dict.fromkeys(phases)}}  # fmt: skip
 
 
 def _optimize(

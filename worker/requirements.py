@@ -26,6 +26,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from worker.db import SUMMARY_COLUMNS
+
 REQUIRED_PROBABILITY = 0.9973  # 3 sigma, one-sided share of good runs
 CONFIDENCE = 0.90
 PERIGEE_TOLERANCE_NMI = 0.25  # thesis 5.4: NN apsides errors +-0.25 / +-0.40 nmi
@@ -33,16 +35,10 @@ APOGEE_TOLERANCE_NMI = 0.40
 MIN_INJECTED_WEIGHT_LB = 45_000.0
 MAX_LOSS_LB = 2_000.0
 
-# result columns of a run (worker.db.Run, units in names) and the derived ones of worker.verdicts
+# numeric result columns of a run (worker.db.Run, units in names) and the derived ones of
+# worker.verdicts
 STORED_COLUMNS = (
-    "meco_time_s",
-    "injected_weight_lb",
-    "propellant_fraction",
-    "perigee_altitude_nmi",
-    "apogee_altitude_nmi",
-    "altitude_gd_ft",
-    "flight_path_i_deg",
-    "velocity_i_fps",
+    *(c for c in SUMMARY_COLUMNS if c not in ("end_reason", "in_target_box")),
     "wall_time_s",
 )
 DERIVED_COLUMNS = ("loss_vs_optimum_lb", "perigee_error_nmi", "apogee_error_nmi")
