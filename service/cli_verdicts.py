@@ -104,10 +104,13 @@ def drivers_text(s: Any, top: int = 3) -> str:
             lines.append(f"{o.method:>10s} {o.outcome:20s} {o.note}")
             continue
         cells = [
-            f"{i.variable} {i.delta:.2f}+-{i.delta_conf or 0:.2f} (rho {i.spearman_rho:+.2f})"
+            f"{i.variable} {i.delta:.2f}+-{i.delta_conf or 0:.2f} (rho {i.spearman_rho or 0:+.2f})"
             for i in o.indices[:top]
             if i.delta is not None
         ]
+        if not cells:  # no delta: the strongest rank correlations, and why
+            by_rho = sorted(o.indices, key=lambda i: -abs(i.spearman_rho or 0))[:top]
+            cells = [f"{i.variable} rho {i.spearman_rho or 0:+.2f}" for i in by_rho] + [o.note]
         lines.append(f"{o.method:>10s} {o.outcome:20s} " + "; ".join(cells))
     lines.append("failure attribution (failed or outside the box vs the rest; KS statistic):")
     for a in s.attribution:

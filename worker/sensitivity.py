@@ -192,17 +192,19 @@ def indices(x: np.ndarray, y: np.ndarray, names: list[str]) -> tuple[list[Variab
         "names": names,
         "bounds": [[float(c.min()), float(c.max())] for c in x.T],
     }
+    nan = {"delta_raw": [math.nan] * len(names), "delta_raw_conf": [math.nan] * len(names)}
+    refused = ""
     with _quiet_single_thread():
-        d = delta.analyze(
-            problem,
-            x,
-            y,
-            num_resamples=NUM_RESAMPLES,
-            conf_level=CONF_LEVEL,
-            seed=SALIB_SEED,
-            method="delta",
-        )
-        p = pawn.analyze(problem, x, y, S=10, seed=SALIB_SEED)
+        try:
+            d = delta.analyze(problem, x, y, num_resamples=NUM_RESAMPLES, conf_level=CONF_LEVEL,
+                              seed=SALIB_SEED, method="delta")  # fmt: skip
+        except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
+            # e.g. a rare 0/1 outcome: a bootstrap resample holds no 1 and its KDE is singular
+            d, refused = nan, f"SALib delta refused: {str(exc).splitlines()[0][:160]}"
+        try:
+            p = pawn.analyze(problem, x, y, S=10, seed=SALIB_SEED)
+        except (ValueError, RuntimeError, np.linalg.LinAlgError):
+            p = {"median": [math.nan] * len(names)}
         out = []
         for i, name in enumerate(names):
             rho, pv = spearmanr(x[:, i], y)
@@ -217,7 +219,7 @@ def indices(x: np.ndarray, y: np.ndarray, names: list[str]) -> tuple[list[Variab
                 )
             )
     missing = [v.variable for v in out if v.delta is None]
-    note = f"SALib gave no delta for {', '.join(missing)}" if missing else ""
+    note = refused or (f"SALib gave no delta for {', '.join(missing)}" if missing else "")
     return sorted(out, key=lambda v: math.inf if v.delta is None else -v.delta), note[:300]
 
 
