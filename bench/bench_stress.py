@@ -1,15 +1,16 @@
 """Guidance in the tails: the `stress` campaign preset's cases, paired with each optimum (#17).
 
     python -m bench.bench_stress [--cases 16] [--first 0] [--seed 1]
-                                 [--methods optimize,pc,nn] [--model default]
+                                 [--methods optimize,pc,nn] [--models default,thesis-1sigma]
 
 Cases `first` .. `first + cases - 1` of the stress preset (worker.campaign.PRESETS["stress"]:
 the 128 corners of the Table 5.1 variables at 4 sigma, then uniform draws inside that box,
 dispersed atmospheres), the same draws as `ascent campaign run --preset stress --seed SEED`.
 Per method: in-box share, failures with their reasons, mean and largest injected weight below
 the paired optimum (`optimize` on the same case; goal for nn: mean < 100 lb), NN domain-guard
-hand-overs, wall time per case. Every miss is printed with its case's draws, so it can be
-explained (or exported: `ascent campaign export-case`).
+hand-overs, wall time per case; nn (and nn-thesis) once per model of --models. Every miss is
+printed with its case's draws in sigma units, so that it can be explained (or exported:
+`ascent campaign export-case`).
 """
 
 import argparse
@@ -45,20 +46,26 @@ def main() -> None:
     ap.add_argument("--first", type=int, default=0)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--methods", default="optimize,pc,nn")
-    ap.add_argument("--model", default=None, help="nn model name or file (default: default)")
+    ap.add_argument("--models", default="default", help="nn model names or files")
     args = ap.parse_args()
     d = make_definition("stress", seed=args.seed)
-    methods = args.methods.split(",")
-    settings = MethodSettings(nn_model_path=args.model)
+    models = args.models.split(",")
+    runs = []  # (label, method, settings)
+    for m in args.methods.split(","):
+        if m.startswith("nn"):
+            runs += [(f"{m}[{x}]", m, MethodSettings(nn_model_path=x)) for x in models]
+        else:
+            runs.append((m, m, MethodSettings()))
+    methods = [label for label, _, _ in runs]
     res: dict[str, list[tuple[int, bool, float, float, bool, str]]] = {m: [] for m in methods}
     for k in range(args.first, args.first + args.cases):
         sc = sample_case(d.dispersions, d.seed, k, d.cases)
         line = [f"case {k:3d} [{_sigmas(sc.draws)}]"]
         w_opt = np.nan
-        for m in methods:
+        for m, method, settings in runs:
             t = time.perf_counter()
             try:
-                r = run_method(m, sc.case, settings)
+                r = run_method(method, sc.case, settings)
                 wall = time.perf_counter() - t
                 s = r.summary
                 w = s.injected_weight_lb
