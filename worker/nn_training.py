@@ -142,7 +142,7 @@ def optimize_training_cases(
     trajs, nominal_traj, failures = [], None, []
     for r in rows:
         if r.status != "done":
-            failures.append(f"case {r.case_index}: {r.status} {r.error or ''}".strip())
+            failures.append(f"case {r.case_index}: {r.status} {r.failure_reason or ''}".strip())
             continue
         tr = trajectory_from_mcap(work_dir / r.mcap_path)
         if r.campaign_id == nid:
