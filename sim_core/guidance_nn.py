@@ -81,6 +81,8 @@ def model_path(name_or_path: str | Path | None) -> Path:
     if name_or_path is None:
         return DEFAULT_MODEL_PATH
     return MODELS.get(str(name_or_path), Path(name_or_path))
+
+
 FEASIBILITY_BOUND_DEG = 10.0
 DOMAIN_LIMIT = 2.0  # tube widths outside net 1's training tube beyond which it is not trusted
 MAX_INTERVALS = 1000

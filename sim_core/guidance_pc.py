@@ -43,7 +43,8 @@ one interval) c3 is promoted to the first segment (c1 = c3, the remaining time s
 Automatic recovery checks (thesis fig. 4.6), each logged in the guidance history:
 third event not reached (energy after segment 2 already above the target orbit's) -> shorter
 c2 guess; all mass burned -> shorter t3 guess; hyperbolic orbit -> lower pitch guesses;
-altitude floor (INNER_ALTITUDE_FLOOR_FT) or a pitch control stuck on its upper bound -> raise
+altitude floor (INNER_ALTITUDE_FLOOR_FT, or the start's altitude if lower: the prediction
+begins at the current state) or a pitch control stuck on its upper bound -> raise
 the upper pitch bound; a NaN prediction -> pitch guesses reset to the nominal solution's; a
 pitch on its lower bound -> widen it; targets met on the descending branch (MECO flight path
 angle negative: the vehicle peaked above the target altitude; the two branches lie a few
@@ -400,7 +401,8 @@ def _guess_check(il: InnerLoop, x: np.ndarray, theta0: float, dtg: float, z: np.
     if ev.energy_end >= 0.0:
         drop = HYPERBOLIC_PITCH_DROP_DEG * C.DEG
         return "hyperbolic orbit: lower pitch guesses", z - np.array([drop, 0.0, drop, 0.0])
-    if ev.altitude_min_ft < INNER_ALTITUDE_FLOOR_FT:
+    # the floor, or the start if lower (a 4-sigma low start at 95,000 ft is no descent)
+    if ev.altitude_min_ft < min(INNER_ALTITUDE_FLOOR_FT, float(ALTITUDE(x))):
         raise_rad = PITCH_BOUND_RAISE_DEG * C.DEG
         bounds.hi[[0, 2]] = np.minimum(bounds.hi[[0, 2]] + raise_rad, PITCH_LIMITS_DEG[1] * C.DEG)
         z_new = z.copy()

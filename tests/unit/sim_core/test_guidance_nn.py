@@ -65,10 +65,12 @@ def test_closing_retarget_meets_the_apsides_from_ten_seconds_out(model):
     assert 374_000.0 < rt.altitude_ft < 381_000.0
 
 
-def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector(model):
-    """A 4-sigma initial state (high, fast, shallow) that leaves the training tube: the
-    thesis' NN drifts off (outside the box), the guard hands it to the predictor-corrector,
-    which takes it into the box."""
+def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector():
+    """A 4-sigma initial state (high, fast, shallow) that leaves the thesis' 1-sigma training
+    tube: the thesis' NN drifts off (outside the box), the guard hands it to the
+    predictor-corrector, which takes it into the box; the run says when."""
+    model = load_model(guidance_nn.model_path("thesis-1sigma"))
+    assert model.meta["sigma_scale"] == 1.0
     case = Case(altitude_gd_ft=175_000.0, velocity_r_fps=6_500.0, flight_path_r_deg=2.5)
     thesis = guidance_nn.fly_nn(case, model, options=guidance_nn.THESIS)
     assert not thesis.summary.in_target_box
@@ -77,3 +79,4 @@ def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector(model):
     first = next(e for e in g if e.get("phase") == "pc")
     assert first["domain"] > guidance_nn.DOMAIN_LIMIT and first["time_s"] > 0.0
     assert r.summary.end_reason == "meco" and r.summary.in_target_box
+    assert r.details[guidance_nn.HANDOVER_KEY] == first["time_s"]

@@ -91,6 +91,18 @@ def test_descending_branch_case_flies_into_box():
     assert any("descending branch" in rec for rec in first["recoveries"])
 
 
+def test_start_below_the_inner_altitude_floor_flies_into_box():
+    """Stress preset case 0 (seed 1: every Table 5.1 variable at -4 sigma, dispersed
+    atmosphere) starts at 95,000 ft, below the inner loop's 100,000 ft altitude floor: every
+    prediction "hit the floor" at its first node, the recoveries raised the pitch into NaN
+    predictions and pc gave up at t = 10 s. The floor is now the start's altitude if lower."""
+    case = Case.model_validate_json((DATA / "pc_stress_corner0_low_start.json").read_text())
+    assert case.altitude_gd_ft < guidance_pc.INNER_ALTITUDE_FLOOR_FT
+    r = guidance_pc.fly_pc(case)
+    assert r.summary.in_target_box
+    assert not any("altitude floor" in rec for rec in r.details["guidance"][0]["recoveries"])
+
+
 def test_recovery_third_event_logged():
     """A c2 guess longer than the trajectory: the third-event check shortens it."""
     nom = guidance_pc.nominal_solution()
