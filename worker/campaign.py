@@ -59,7 +59,8 @@ class CampaignDefinition(BaseModel):
 PRESETS: dict[str, dict[str, object]] = {
     # thesis chapter 5: 500 cases, Table 5.1 dispersions, every method; openloop flies the
     # nominal optimum's table (thesis fig. 5.1); nn and nn-thesis fly the shipped model
-    # (sim_core/data/nn_model_default.json) unless settings.nn_model_path says otherwise
+    # (sim_core/data/nn_model_default.json) unless settings.nn_model_path names another
+    # (e.g. "thesis-1sigma", the thesis' training domain: guidance_nn.MODELS)
     "thesis": {
         "name": "thesis",
         "cases": THESIS_CASES,
