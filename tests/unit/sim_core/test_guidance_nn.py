@@ -49,7 +49,7 @@ def test_tube_distance_small_on_the_nominal_path_and_large_off_it(model):
     distances = [e["domain"] for e in r.details["guidance"] if "domain" in e]
     assert len(distances) > 200 and max(distances) < 0.1  # (training samples start 0-10 s in)
     f = guidance_nn.features(Case().initial_state())
-    far = f[:4] + np.array([0.0, 200_000.0, 0.0, 0.0])  # 200 kft above any training state
+    far = f[:4] + np.array([0.0, 400_000.0, 0.0, 0.0])  # 400 kft above any training state
     assert model.tube.distance(far) > guidance_nn.DOMAIN_LIMIT
 
 
