@@ -63,9 +63,13 @@ def compiler_identity(cc: str) -> str:
 
 @cache
 def sources_digest() -> str:
-    """SHA-256 of sim_core's Python sources and data files (names and contents)."""
+    """SHA-256 of sim_core's Python sources and data files (names and contents), but the
+    neural-network model files (`nn_*.json`: weights, never compiled, with their own content
+    hash), so that a retrained model keeps the compiled code and the cached results."""
     h = hashlib.sha256()
     for p in sorted(_SIM_CORE.rglob("*")):
+        if p.suffix == ".json" and p.name.startswith("nn_"):
+            continue
         if p.is_file() and "__pycache__" not in p.parts and p.suffix not in (".pyc", ".so"):
             h.update(p.relative_to(_SIM_CORE).as_posix().encode() + b"\0")
             h.update(p.read_bytes())
