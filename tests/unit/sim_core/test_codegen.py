@@ -84,3 +84,22 @@ def test_build_only_mode_leaves_other_libraries_to_the_vm(cache, monkeypatch):
     assert f.class_name() != "External" and float(f(2.0)) == 4.0
     assert not codegen.library_path("t_square").exists()
     assert codegen.STATUS["t_square"] == "skipped"
+
+
+def test_sources_digest_covers_code_and_tables_not_nn_models(tmp_path, monkeypatch):
+    """A retrained NN model (weights only, never compiled) keeps the compiled code; a changed
+    source or aero table does not."""
+    (tmp_path / "data").mkdir()
+    files = {"dynamics.py": "x = 1\n", "data/aero.csv": "1,2\n", "data/nn_model_default.json": "{}"}
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    monkeypatch.setattr(codegen, "_SIM_CORE", tmp_path)
+    digest = codegen.sources_digest.__wrapped__
+    base = digest()
+    (tmp_path / "data/nn_model_default.json").write_text('{"w": [1.0]}')
+    assert digest() == base
+    (tmp_path / "data/aero.csv").write_text("1,3\n")
+    assert digest() != base
+    changed = digest()
+    (tmp_path / "dynamics.py").write_text("x = 2\n")
+    assert digest() != changed
