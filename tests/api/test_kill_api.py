@@ -4,8 +4,9 @@
 A submit is one transaction (campaign, cases and runs together) keyed by a unique column, so a
 kill either loses the whole submit (the client's retry creates it) or none of it (the retry
 finds it: a 200 with the same id). The killer waits for a submit in flight and kills within
-30 ms of it, so kills land inside requests (about 50 ms each). The default variant kills 4
-times; the slow one 15 times with more clients.
+30 ms of it, so kills land inside requests (about 50 ms each: a submit only enqueues). The
+default variant kills 4 times; the slow one 15 times with more clients; each client has
+enough submits to outlast the kills (a server restart takes about a second).
 """
 
 import random
@@ -110,9 +111,9 @@ def _kill_while_submitting(tmp_path, kills: int, clients: int, per_client: int) 
 
 
 def test_kill_api_while_clients_retry_idempotent_submits(tmp_path):
-    _kill_while_submitting(tmp_path, kills=4, clients=2, per_client=4)
+    _kill_while_submitting(tmp_path, kills=4, clients=2, per_client=8)
 
 
 @pytest.mark.slow
 def test_kill_api_many_times(tmp_path):
-    _kill_while_submitting(tmp_path, kills=15, clients=3, per_client=8)
+    _kill_while_submitting(tmp_path, kills=15, clients=3, per_client=16)

@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 from worker.build import TRIGGERS, Built, progress_line
+from worker.faults import FAULT_METHODS
 from worker.methods import METHODS
 
 
@@ -13,7 +14,8 @@ def _ascent(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 def test_every_registered_method_has_a_build_trigger():
-    assert set(TRIGGERS) == set(METHODS)
+    # the test-only fault methods (registered when enabled) compile nothing of their own
+    assert set(TRIGGERS) == set(METHODS) - set(FAULT_METHODS)
 
 
 def test_build_on_a_built_cache_is_up_to_date():
