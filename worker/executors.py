@@ -179,7 +179,13 @@ class LocalExecutor:
     def submit(self, fn: Callable[..., Any], *args: Any, key: str) -> Future[Any]:
         if self._pool is None:
             self._pool = self._new_pool()
-        return self._pool.submit(fn, *args)
+        try:
+            return self._pool.submit(fn, *args)
+        except (EOFError, OSError) as exc:
+            # submit spawns the replacement of a dead child through the fork server; a child
+            # killed mid-handshake can take the fork server down with it (R1): the pool cannot
+            # start processes, which is a broken pool (the fork server restarts with the next)
+            raise BrokenProcessPool(f"cannot start a pool process: {exc!r}") from exc
 
     def failure_kind(self, exc: BaseException) -> FailureKind:
         return BROKEN if isinstance(exc, BrokenProcessPool) else None
