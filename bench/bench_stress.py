@@ -19,25 +19,18 @@ import time
 
 import numpy as np
 
-from sim_core.dispersions import VARIABLES, sample_case
+from sim_core.dispersions import VARIABLES, Dispersions, sample_case
 from sim_core.guidance_nn import HANDOVER_KEY
 from worker.campaign import make_definition
 from worker.methods import MethodSettings, RunFailed, run_method
 
-SIGMAS = {  # Table 5.1 (mean, sigma) of each variable, for the draws in sigma units
-    "altitude_gd_ft": (135_000.0, 10_000.0),
-    "velocity_r_fps": (6_000.0, 125.0),
-    "flight_path_r_deg": (7.5, 1.25),
-    "thrust_multiplier": (1.0, 0.015),
-    "cd_multiplier": (1.0, 0.10),
-    "cl_multiplier": (1.0, 0.10),
-    "cm_multiplier": (1.0, 0.10),
-}
+TABLE_5_1 = Dispersions()  # the (mean, sigma) of each variable, for the draws in sigma units
 
 
 def _sigmas(draws: dict[str, float]) -> str:
     """The case's draws in sigma units, in VARIABLES order (h v gamma T CD CL CM)."""
-    return " ".join(f"{(draws[v] - SIGMAS[v][0]) / SIGMAS[v][1]:+.0f}" for v in VARIABLES)
+    dist = {v: getattr(TABLE_5_1, v) for v in VARIABLES}
+    return " ".join(f"{(draws[v] - dist[v].mean) / dist[v].sigma:+.0f}" for v in VARIABLES)
 
 
 def main() -> None:
