@@ -1,6 +1,10 @@
 """Predictor-corrector guidance (thesis 4.2): a nominal-model inner loop re-targets the orbit
 every guidance interval; the outer loop flies the "actual" vehicle at the held pitch command.
 
+Why one module of ~690 lines: the inner loop, its recovery checks (thesis fig. 4.6) and the
+outer loop share the event-sequence definition and its constants; their split into a `pc/`
+package is the layout issue's (#13) move, with the rest of sim_core's subpackages.
+
 Outer loop (thesis 4.2.1, last paragraph): the case's true multipliers and atmosphere
 (`case.parameters()`), the pitch-steered flight model, RK4 at `step_s`, one guidance interval
 (GUIDANCE_INTERVAL_EARLY_S before INTERVAL_SWITCH_TIME_S, then GUIDANCE_INTERVAL_LATE_S) at
