@@ -43,7 +43,7 @@ from sqlalchemy.engine import Engine
 from sim_core.case import Case
 from worker import queue
 from worker.campaign import CampaignDefinition
-from worker.db import SUMMARY_COLUMNS, Campaign, Run, RunStatus
+from worker.db import SUMMARY_COLUMNS, Run, RunStatus
 from worker.executors import BROKEN, LOST, Executor, make_executor
 from worker.faults import fault_point
 from worker.heartbeat import Heartbeat
@@ -53,6 +53,7 @@ from worker.prepare import (  # noqa: F401 - the campaign API, re-exported
     campaign_for_key,
     create_campaign,
     extend_campaign,
+    load_definition,
     prepare_step,
     resolve_settings,
     sampled_cases,
@@ -63,16 +64,6 @@ ProgressFn = Callable[[], None]
 
 
 # --- campaigns (stored and prepared in worker.prepare) -------------------------------------------
-
-
-def load_definition(engine: Engine, campaign_id: int) -> CampaignDefinition:
-    with engine.begin() as conn:
-        raw = conn.execute(
-            sa.select(Campaign.definition).where(Campaign.id == campaign_id)
-        ).scalar_one_or_none()
-    if raw is None:
-        raise LookupError(f"no campaign {campaign_id}")
-    return CampaignDefinition.model_validate(raw)
 
 
 def load_case(engine: Engine, campaign_id: int, case_index: int) -> Case:

@@ -280,6 +280,17 @@ def extend_campaign(engine: Engine, campaign_id: int, more_cases: int, max_cases
     return total
 
 
+def load_definition(engine: Engine, campaign_id: int) -> CampaignDefinition:
+    """A stored campaign's definition (LookupError: unknown id)."""
+    with engine.begin() as conn:
+        raw = conn.execute(
+            sa.select(Campaign.definition).where(Campaign.id == campaign_id)
+        ).scalar_one_or_none()
+    if raw is None:
+        raise LookupError(f"no campaign {campaign_id}")
+    return CampaignDefinition.model_validate(raw)
+
+
 def check_first_case(d: CampaignDefinition) -> None:
     """Sample case 0 alone (milliseconds): a definition whose draws break the case model is
     refused at submit (ValidationError / ValueError) rather than failed later in the worker."""

@@ -44,7 +44,8 @@ from scipy.stats import ks_2samp, rankdata, spearmanr
 from sqlalchemy.engine import Engine
 
 from sim_core.dispersions import VARIABLES
-from worker.db import Campaign, CaseRow
+from worker.db import CaseRow
+from worker.prepare import load_definition
 from worker.verdicts import RunRecord, load_runs
 
 INPUTS = (
@@ -372,13 +373,7 @@ def attribution(
 
 def campaign_sensitivity(engine: Engine, campaign_id: int) -> SensitivityOut:
     """Sensitivity and failure attribution of a stored campaign (LookupError: unknown)."""
-    with engine.connect() as conn:
-        definition = conn.execute(
-            sa.select(Campaign.definition).where(Campaign.id == campaign_id)
-        ).scalar_one_or_none()
-    if definition is None:
-        raise LookupError(f"no campaign {campaign_id}")
-    methods = list(definition.get("methods") or [])
+    methods = list(load_definition(engine, campaign_id).methods)
     runs = load_runs(engine, campaign_id)
     case_idx, x = load_draws(engine, campaign_id)
     cols = _varying(x) if len(x) else []
