@@ -79,8 +79,9 @@ def run_once(method: str, cases: int, workers: int) -> tuple[float, int, float]:
         Worker(engine, Path(tmp), workers=workers).run(cid, once=True)
         wall = time.perf_counter() - t0
         with engine.connect() as conn:
-            rows = conn.execute(sa.select(Run.status, Run.mcap_path).where(
-                Run.campaign_id == cid)).all()  # fmt: skip
+            rows = conn.execute(
+                sa.select(Run.status, Run.mcap_path).where(Run.campaign_id == cid)
+            ).all()
         sizes = [(Path(tmp) / r.mcap_path).stat().st_size for r in rows if r.mcap_path]
         engine.dispose()
         return wall, sum(r.status == "done" for r in rows), sum(sizes) / max(len(sizes), 1)
@@ -94,20 +95,26 @@ def main() -> None:
     projected_s = 0.0
     memory = PeakMemory()
     memory.start()
-    print(f"{'method':>11s} {'1 worker':>12s} {'2 workers':>12s} {'scaling':>8s} "
-          f"{'done':>6s} {'MCAP kB':>8s}")  # fmt: skip
+    print(
+        f"{'method':>11s} {'1 worker':>12s} {'2 workers':>12s} {'scaling':>8s} "
+        f"{'done':>6s} {'MCAP kB':>8s}"
+    )
     for m in args.methods.split(","):
         run_once(m, 2, 2)  # builds and compiles once (disk cache) outside the timing
         w1, _, _ = run_once(m, args.cases, 1)
         w2, done, mcap = run_once(m, args.cases, 2)
         r1, r2 = 60.0 * args.cases / w1, 60.0 * args.cases / w2
         projected_s += 500.0 / (r2 / 60.0)
-        print(f"{m:>11s} {r1:8.1f}/min {r2:8.1f}/min {r2 / (2 * r1):8.2f} "
-              f"{done:3d}/{args.cases:<3d}{mcap / 1e3:8.1f}")  # fmt: skip
+        print(
+            f"{m:>11s} {r1:8.1f}/min {r2:8.1f}/min {r2 / (2 * r1):8.2f} "
+            f"{done:3d}/{args.cases:<3d}{mcap / 1e3:8.1f}"
+        )
     memory.stop.set()
     print(f"peak resident memory of a pool process: {memory.peak_mb:.0f} MB")
-    print(f"projected full thesis campaign (500 cases x {args.methods}) on 2 workers: "
-          f"{projected_s / 60.0:.1f} min (goal: < 10 min, NN not included yet)")  # fmt: skip
+    print(
+        f"projected full thesis campaign (500 cases x {args.methods}) on 2 workers: "
+        f"{projected_s / 60.0:.1f} min (goal: < 10 min, NN not included yet)"
+    )
 
 
 if __name__ == "__main__":

@@ -44,8 +44,10 @@ def cold_build() -> None:
         for line in err.splitlines():
             print("  " + line)
         size = sum(p.stat().st_size for p in Path(cache).glob("*.so")) / 1e6
-        print(f"cold build total: {wall:.1f} s wall, {cpu:.1f} s CPU (all processes), "
-              f"{size:.1f} MB of libraries")  # fmt: skip
+        print(
+            f"cold build total: {wall:.1f} s wall, {cpu:.1f} s CPU (all processes), "
+            f"{size:.1f} MB of libraries"
+        )
 
 
 def warm_start(n: int) -> None:
@@ -55,8 +57,10 @@ def warm_start(n: int) -> None:
         walls.append(wall)
         cpus.append(cpu)
     wall, cpu = statistics.median(walls), statistics.median(cpus)
-    print(f"warm `ascent fly --json` (openloop, 1 s steps), {n} calls: median {wall:.2f} s "
-          f"wall, {cpu:.2f} s CPU")  # fmt: skip
+    print(
+        f"warm `ascent fly --json` (openloop, 1 s steps), {n} calls: median {wall:.2f} s "
+        f"wall, {cpu:.2f} s CPU"
+    )
 
 
 def _per_call(fn: Any, *args: Any, n: int = 20) -> float:
@@ -70,9 +74,10 @@ def _per_call(fn: Any, *args: Any, n: int = 20) -> float:
 def per_call() -> None:
     import numpy as np
 
-    from sim_core import constants as C
-    from sim_core import flight, guidance_pc, optimize
-    from sim_core.case import Case
+    from sim_core.methods import optimize, pc
+    from sim_core.models import constants as C
+    from sim_core.sim import flight
+    from sim_core.sim.case import Case
 
     case = Case()
     p = case.parameters()
@@ -83,10 +88,12 @@ def per_call() -> None:
     prob = optimize.problem()
     nom = optimize.nominal_optimum()
     t = _per_call(prob.solve, "optimize", nom.z + 0.01, nom.p, prob.bounds(), n=3)
-    print(f"per call (CPU): table NLP solve from a perturbed nominal {t:.3f} s "
-          f"({prob.optimizer.stats()['iter_count']} iterations)")  # fmt: skip
-    il = guidance_pc.inner_loop()
-    sol = guidance_pc.nominal_solution()
+    print(
+        f"per call (CPU): table NLP solve from a perturbed nominal {t:.3f} s "
+        f"({prob.optimizer.stats()['iter_count']} iterations)"
+    )
+    il = pc.inner_loop()
+    sol = pc.nominal_solution()
     x0 = case.initial_state()
     t = _per_call(il.eval, x0, 0.0, 0.0, sol.z, n=50)
     print(f"per call (CPU): pc inner-loop evaluation (targets + Jacobian) {t * 1e3:.2f} ms")
@@ -99,10 +106,12 @@ def _table_nlp(way: str, lib_dir: str) -> tuple[dict[str, Any], list[str]]:
     """The table NLP's dict built `way`; with external-step: the compiled step's files."""
     import casadi as ca
 
-    from sim_core import flight, optimize, targets
-    from sim_core.atmosphere import profile
-    from sim_core.dynamics import N_MULT, N_STATE, atmosphere_at
-    from sim_core.rk4 import rk4_step
+    from sim_core.methods import optimize
+    from sim_core.models import targets
+    from sim_core.models.atmosphere import profile
+    from sim_core.models.dynamics import N_MULT, N_STATE, atmosphere_at
+    from sim_core.sim import flight
+    from sim_core.sim.rk4 import rk4_step
 
     prob = optimize.problem()
     model = flight.table_model()
@@ -121,8 +130,12 @@ def _table_nlp(way: str, lib_dir: str) -> tuple[dict[str, Any], list[str]]:
     step = ca.Function("rk4_step", [xs, sps, hs, ms, ats], [rk4_step(f, xs, hs)])
     files: list[str] = []
     if way == "unrolled":
-        return {"x": z, "p": p, "f": -prob._graph["x"][6] / optimize.W_SCALE_LB,
-                "g": prob._graph["g"]}, files  # fmt: skip
+        return {
+            "x": z,
+            "p": p,
+            "f": -prob._graph["x"][6] / optimize.W_SCALE_LB,
+            "g": prob._graph["g"],
+        }, files
     if way == "mapaccum":
         x = step.mapaccum("chain", n)(x0, alpha, h, mult, atm)[:, -1]
     else:  # external-step: the step and the derivatives CasADi asks for, one library
@@ -141,7 +154,7 @@ def _compile(fns: list[Any], lib_dir: str, name: str) -> tuple[str, float, int]:
     """(library path, compiler CPU [s], C size [bytes]) of fns, at sim_core's flags."""
     import casadi as ca
 
-    from sim_core import codegen
+    from sim_core.compiled import codegen
 
     cg = ca.CodeGenerator(name + ".c", {"with_header": False})
     for fn in fns:
@@ -161,7 +174,7 @@ def _compile(fns: list[Any], lib_dir: str, name: str) -> tuple[str, float, int]:
 def alternatives(ways: list[str]) -> None:
     import casadi as ca
 
-    from sim_core import optimize
+    from sim_core.methods import optimize
 
     prob = optimize.problem()
     nom = optimize.nominal_optimum()
@@ -172,14 +185,17 @@ def alternatives(ways: list[str]) -> None:
             for line in lines:
                 print(line)
             base = ca.nlpsol("alt", "ipopt", nlp, prob.opts)
-            fg = ca.Function("alt_fg", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"],
-                             ["f", "g"])  # fmt: skip
+            fg = ca.Function(
+                "alt_fg", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"]
+            )
             parts: dict[str, Any] = {}
             total = 0.0
-            for key, fns in (("fg", [fg, fg.reverse(1)]),
-                             ("grad_f", [base.get_function("nlp_grad_f")]),
-                             ("jac_g", [base.get_function("nlp_jac_g")]),
-                             ("hess_lag", [base.get_function("nlp_hess_l")])):  # fmt: skip
+            for key, fns in (
+                ("fg", [fg, fg.reverse(1)]),
+                ("grad_f", [base.get_function("nlp_grad_f")]),
+                ("jac_g", [base.get_function("nlp_jac_g")]),
+                ("hess_lag", [base.get_function("nlp_hess_l")]),
+            ):
                 lib, cpu, size = _compile(fns, lib_dir, fns[0].name())
                 total += cpu
                 parts[key] = ca.external(fns[0].name(), lib)
@@ -194,9 +210,11 @@ def alternatives(ways: list[str]) -> None:
             t = time.process_time() - t0
             st = solver.stats()
             w = -float(sol["f"]) * optimize.W_SCALE_LB
-            print(f"  solve from a perturbed nominal: {st['return_status']}, "
-                  f"{st['iter_count']} it, {t:.3f} s CPU, W {w:.3f} lb "
-                  f"(nominal optimum {nom.weight_lb:.3f} lb)")  # fmt: skip
+            print(
+                f"  solve from a perturbed nominal: {st['return_status']}, "
+                f"{st['iter_count']} it, {t:.3f} s CPU, W {w:.3f} lb "
+                f"(nominal optimum {nom.weight_lb:.3f} lb)"
+            )
             for k in ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l"):
                 if st.get("n_call_" + k):
                     per = st["t_wall_" + k] / st["n_call_" + k] * 1e3
@@ -206,8 +224,12 @@ def alternatives(ways: list[str]) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cold", action="store_true", help="also time a cold `ascent build`")
-    ap.add_argument("--alternatives", nargs="*", metavar="WAY",
-                    help="also build the table NLP these ways (default: all three)")  # fmt: skip
+    ap.add_argument(
+        "--alternatives",
+        nargs="*",
+        metavar="WAY",
+        help="also build the table NLP these ways (default: all three)",
+    )
     ap.add_argument("--calls", type=int, default=5, help="warm `ascent fly` calls")
     args = ap.parse_args()
     load = os.getloadavg()[0]

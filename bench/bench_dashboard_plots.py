@@ -17,13 +17,15 @@ from pathlib import Path
 
 from service import campaign_plots
 from service.dashboard.plot_cache import PlotCache, plot_version
-from sim_core import constants as C
+from sim_core.models import constants as C
 from worker.campaign import make_definition
 from worker.db import make_engine, upgrade_schema
 from worker.engine import Worker, create_campaign
 
-FAST_SETTINGS = {"alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),
-                 "meco_velocity_fps": C.MECO_VELOCITY_NOMINAL_FPS}  # fmt: skip
+FAST_SETTINGS = {
+    "alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),
+    "meco_velocity_fps": C.MECO_VELOCITY_NOMINAL_FPS,
+}
 
 
 def main() -> None:
@@ -42,8 +44,10 @@ def main() -> None:
         cid = create_campaign(engine, d)
         t0 = time.perf_counter()
         Worker(engine, data_dir, workers=args.workers, log=lambda _: None).run(cid)
-        print(f"campaign: {args.cases} cases x {','.join(methods)} in "
-              f"{time.perf_counter() - t0:.0f} s on {args.workers} workers")  # fmt: skip
+        print(
+            f"campaign: {args.cases} cases x {','.join(methods)} in "
+            f"{time.perf_counter() - t0:.0f} s on {args.workers} workers"
+        )
         print(f"{'plot':>12} {'cold [s]':>9} {'warm [s]':>9} {'cached [s]':>11} {'PNG [kB]':>9}")
         cache, version = PlotCache(), plot_version(engine, cid)
         for name in campaign_plots.PLOT_NAMES:

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import sqlalchemy as sa
 
-from sim_core import constants as C
+from sim_core.models import constants as C
 from worker.campaign import make_definition
 from worker.db import Run, make_engine, upgrade_schema
 from worker.engine import Worker, create_campaign
@@ -46,8 +46,9 @@ def synthetic_task(duration_s: float) -> float:
     return duration_s
 
 
-def campaign(method: str, cases: int, executor: str,
-             workers: int) -> tuple[float, float, int, float]:  # fmt: skip
+def campaign(
+    method: str, cases: int, executor: str, workers: int
+) -> tuple[float, float, int, float]:
     """One campaign -> (wall time [s], steady rate [runs/s], runs done, mean flight [s])."""
     with tempfile.TemporaryDirectory() as tmp:
         url = f"sqlite:///{tmp}/bench.db"
@@ -64,9 +65,10 @@ def campaign(method: str, cases: int, executor: str,
         steady = (len(stamps) - workers) / (stamps[-1] - stamps[workers - 1])
         with engine.begin() as conn:
             done, flight = conn.execute(
-                sa.select(sa.func.count(), sa.func.avg(Run.wall_time_s))
-                .where(Run.campaign_id == cid, Run.status == "done")
-            ).one()  # fmt: skip
+                sa.select(sa.func.count(), sa.func.avg(Run.wall_time_s)).where(
+                    Run.campaign_id == cid, Run.status == "done"
+                )
+            ).one()
         engine.dispose()
     return wall, steady, int(done), float(flight or 0.0)
 
@@ -96,23 +98,37 @@ def main() -> None:
     from distributed import LocalCluster
 
     n = args.workers
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      protocol="tcp", dashboard_address=None) as lc:  # fmt: skip
+    with LocalCluster(
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        protocol="tcp",
+        dashboard_address=None,
+    ) as lc:
         dask = "dask://" + lc.scheduler_address.removeprefix("tcp://")
-        print(f"campaigns through the engine ({n} pool processes | Dask LocalCluster, {n} "
-              f"workers x 1 thread)")  # fmt: skip
-        print(f"{'method':>9s} {'runs':>5s} {'executor':>8s} {'wall s':>7s} "
-              f"{'runs/min':>8s} {'steady runs/min':>15s} {'flight ms':>9s} "
-              f"{'overhead ms/run':>15s}")  # fmt: skip
+        print(
+            f"campaigns through the engine ({n} pool processes | Dask LocalCluster, {n} "
+            f"workers x 1 thread)"
+        )
+        print(
+            f"{'method':>9s} {'runs':>5s} {'executor':>8s} {'wall s':>7s} "
+            f"{'runs/min':>8s} {'steady runs/min':>15s} {'flight ms':>9s} "
+            f"{'overhead ms/run':>15s}"
+        )
         for method, cases in (("openloop", args.cases), ("pc", args.pc_cases)):
             for name, spec in (("local", "local"), ("dask", dask)):
                 wall, steady, done, flight = campaign(method, cases, spec, n)
                 over = (n / steady - flight) * 1e3
-                print(f"{method:>9s} {done:5d} {name:>8s} {wall:7.2f} {done / wall * 60:8.0f} "
-                      f"{steady * 60:15.0f} {flight * 1e3:9.1f} {over:15.1f}")  # fmt: skip
+                print(
+                    f"{method:>9s} {done:5d} {name:>8s} {wall:7.2f} {done / wall * 60:8.0f} "
+                    f"{steady * 60:15.0f} {flight * 1e3:9.1f} {over:15.1f}"
+                )
 
-        print(f"\nsynthetic task (sleep), {args.tasks} tasks, {n} in flight: overhead per "
-              f"task [ms] and efficiency")  # fmt: skip
+        print(
+            f"\nsynthetic task (sleep), {args.tasks} tasks, {n} in flight: overhead per "
+            f"task [ms] and efficiency"
+        )
         print(f"{'task ms':>8s} {'local ms':>9s} {'eff':>5s} {'dask ms':>8s} {'eff':>5s}")
         executors = {"local": make_executor("local", n), "dask": make_executor(dask, n)}
         for ex in executors.values():
@@ -125,16 +141,19 @@ def main() -> None:
                     wall = sweep(ex, d_ms / 1e3, args.tasks)
                     over = wall * n / args.tasks * 1e3 - d_ms
                     eff = (args.tasks * d_ms / 1e3 / n) / wall
-                    cells.append(f"{over:9.2f} {eff:5.0%}" if name == "local"
-                                 else f"{over:8.2f} {eff:5.0%}")  # fmt: skip
+                    cells.append(
+                        f"{over:9.2f} {eff:5.0%}" if name == "local" else f"{over:8.2f} {eff:5.0%}"
+                    )
                     if name == "dask":
                         dask_over.append(over)
                 print(f"{d_ms:8.1f} {' '.join(cells)}")
         finally:
             for ex in executors.values():
                 ex.close()
-        print(f"Dask's overhead per task: median {statistics.median(dask_over):.1f} ms: for "
-              "shorter tasks it dominates (more than half the time is overhead)")  # fmt: skip
+        print(
+            f"Dask's overhead per task: median {statistics.median(dask_over):.1f} ms: for "
+            "shorter tasks it dominates (more than half the time is overhead)"
+        )
 
 
 if __name__ == "__main__":

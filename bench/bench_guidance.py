@@ -21,9 +21,9 @@ import time
 
 import numpy as np
 
-from sim_core import constants as C
-from sim_core.dispersions import Dispersions, sample_case
-from sim_core.optimize import optimize_case
+from sim_core.methods.optimize import optimize_case
+from sim_core.models import constants as C
+from sim_core.uncertainty.dispersions import Dispersions, sample_case
 from worker.methods import RunFailed, run_method
 
 
@@ -57,14 +57,21 @@ def main() -> None:
                 s = r.summary
                 res[m].append((s.in_target_box, w_opt - s.injected_weight_lb, wall, s.meco_time_s))
                 dv = C.ISP_S * C.G0_FPS2 * math.log(w_opt / s.injected_weight_lb)
-                extra[m].append((dv, abs(s.perigee_altitude_nmi - PERIGEE_MID_NMI),
-                                 abs(s.apogee_altitude_nmi - APOGEE_MID_NMI),
-                                 time.process_time() - c))  # fmt: skip
+                extra[m].append(
+                    (
+                        dv,
+                        abs(s.perigee_altitude_nmi - PERIGEE_MID_NMI),
+                        abs(s.apogee_altitude_nmi - APOGEE_MID_NMI),
+                        time.process_time() - c,
+                    )
+                )
                 box = "in " if s.in_target_box else "OUT"
                 e = extra[m][-1]
                 gap = w_opt - s.injected_weight_lb
-                line.append(f"{m} {box} {gap:7.1f} lb ({e[0]:.1f} ft/s) dp {e[1]:.4f} "
-                            f"da {e[2]:.4f} nmi cpu {e[3]:.3f} wall {wall:.2f} s")  # fmt: skip
+                line.append(
+                    f"{m} {box} {gap:7.1f} lb ({e[0]:.1f} ft/s) dp {e[1]:.4f} "
+                    f"da {e[2]:.4f} nmi cpu {e[3]:.3f} wall {wall:.2f} s"
+                )
             except RunFailed as exc:
                 res[m].append((False, np.nan, time.perf_counter() - t, np.nan))
                 extra[m].append((np.nan, np.nan, np.nan, time.process_time() - c))
@@ -77,10 +84,12 @@ def main() -> None:
         gaps = np.array([r[1] for r in rows if np.isfinite(r[1])])
         walls = [r[2] for r in rows]
         frac = [r[2] / r[3] for r in rows if np.isfinite(r[3]) and r[3] > 0]
-        print(f"{m}: inside box {inside}/{len(rows)} = {100 * inside / len(rows):.1f}%; "
-              f"below paired optimum: mean {np.mean(gaps):.1f} lb, max {np.max(gaps):.1f} lb; "
-              f"wall per case median {statistics.median(walls):.2f} s, max {max(walls):.2f} s "
-              f"({statistics.median(frac):.4f} of flight time)")  # fmt: skip
+        print(
+            f"{m}: inside box {inside}/{len(rows)} = {100 * inside / len(rows):.1f}%; "
+            f"below paired optimum: mean {np.mean(gaps):.1f} lb, max {np.max(gaps):.1f} lb; "
+            f"wall per case median {statistics.median(walls):.2f} s, max {max(walls):.2f} s "
+            f"({statistics.median(frac):.4f} of flight time)"
+        )
     print("thesis P/C: 99.6% in box, 1,040 lb below optimum, about real time (1.0)")
     table(methods, res, extra)
 
@@ -93,8 +102,11 @@ THESIS = {  # thesis chapter 5, 500 cases
 }
 
 
-def table(methods: list[str], res: dict[str, list[tuple[bool, float, float, float]]],
-          extra: dict[str, list[tuple[float, float, float, float]]]) -> None:  # fmt: skip
+def table(
+    methods: list[str],
+    res: dict[str, list[tuple[bool, float, float, float]]],
+    extra: dict[str, list[tuple[float, float, float, float]]],
+) -> None:
     """The comparison table (markdown): one row per method."""
     print(
         "\n| method | in box | mean loss lb (ft/s) | worst loss lb (ft/s) | max perigee / "

@@ -8,7 +8,7 @@ nominal US76 unless --atmosphere), each paired with its optimum (`optimize_case`
 --train, first runs the whole training pipeline (`ascent nn train`: 125 optimizations as
 campaign runs on 2 workers, then Levenberg-Marquardt) and times it (goal: under 5 minutes),
 once for the thesis' training set and once for a wider one (initial-state sigmas x 1.5).
-For every model, flies the variants of `sim_core.guidance_nn`:
+For every model, flies the variants of `sim_core.methods.nn.guidance`:
 
 * thesis: the networks and the feasibility bound only (thesis 4.3);
 * +retarget: the closing re-target on the inner loop in the last 10 s;
@@ -34,12 +34,12 @@ from pathlib import Path
 
 import numpy as np
 
-from sim_core.case import Case
-from sim_core.dispersions import Dispersions, sample_case
-from sim_core.guidance_nn import DEFAULT_MODEL_PATH, THESIS, NNOptions, fly_nn
-from sim_core.guidance_pc import GuidanceFailed
-from sim_core.nn_model import NNModel, load_model, save_model
-from sim_core.optimize import optimize_case
+from sim_core.methods.nn.guidance import DEFAULT_MODEL_PATH, THESIS, NNOptions, fly_nn
+from sim_core.methods.nn.model import NNModel, load_model, save_model
+from sim_core.methods.optimize import optimize_case
+from sim_core.methods.pc import GuidanceFailed
+from sim_core.sim.case import Case
+from sim_core.uncertainty.dispersions import Dispersions, sample_case
 from worker.stats import APOGEE_MID_NMI, PERIGEE_MID_NMI, THESIS_FIGURES
 
 VARIANTS = {

@@ -2,7 +2,7 @@
 
     python -m bench.bench_optimize [--cases 100] [--seed 1] [--free-cases 20] [--atmosphere]
 
-Draws cases from the thesis' Table 5.1 dispersions (`sim_core.dispersions`; nominal US76
+Draws cases from the thesis' Table 5.1 dispersions (`sim_core.uncertainty.dispersions`; nominal US76
 unless --atmosphere), optimizes each on one core, and prints: the share converged with no
 intervention (and on the first strategy, the thesis' "first try": 458/500 = 91.6%), the share
 whose 1 s re-flight is inside eq. 4.9 (our convergence test), median and worst solve time per
@@ -16,9 +16,9 @@ import time
 
 import numpy as np
 
-from sim_core import optimize
-from sim_core.dispersions import Dispersions, sample_case
-from sim_core.free_control import optimize_free
+from sim_core.methods import optimize
+from sim_core.methods.free_control import optimize_free
+from sim_core.uncertainty.dispersions import Dispersions, sample_case
 
 
 def main() -> None:
@@ -40,13 +40,20 @@ def main() -> None:
         t = time.perf_counter()
         o = optimize.optimize_case(sc.case)
         wall = time.perf_counter() - t
-        first = bool(o.attempts) and o.attempts[0].success and o.converged and (
-            all(a.strategy.startswith("refine") for a in o.attempts[1:]))  # fmt: skip
+        first = (
+            bool(o.attempts)
+            and o.attempts[0].success
+            and o.converged
+            and (all(a.strategy.startswith("refine") for a in o.attempts[1:]))
+        )
         rows.append((k, o, wall, first))
         w = o.flight.summary.injected_weight_lb if o.flight else float("nan")
         why = "" if o.converged else o.reason
-        print(f"case {k:3d}: {'ok ' if o.converged else 'FAIL'} {w:9.1f} lb {wall:6.2f} s "
-              f"{o.iterations:3d} it  {why}", flush=True)  # fmt: skip
+        print(
+            f"case {k:3d}: {'ok ' if o.converged else 'FAIL'} {w:9.1f} lb {wall:6.2f} s "
+            f"{o.iterations:3d} it  {why}",
+            flush=True,
+        )
     n = len(rows)
     conv = [r for r in rows if r[1].converged]
     walls = [r[2] for r in rows]
@@ -59,13 +66,19 @@ def main() -> None:
         f"= {100 * len(conv) / n:.1f}%   (thesis: 458/500 = 91.6% first try, rest by hand)"
     )
     print(f"converged on the first strategy: {sum(r[3] for r in rows)}/{n}")
-    print(f"non-optimal suspects (> {optimize.NON_OPTIMAL_MARGIN_LB:.0f} lb below prediction): "
-          f"{sum(r[1].suspect_non_optimal for r in rows)}")  # fmt: skip
-    print(f"solve time per case: median {statistics.median(walls):.2f} s, "
-          f"worst {max(walls):.2f} s (goal: median < 0.5 s)")  # fmt: skip
+    print(
+        f"non-optimal suspects (> {optimize.NON_OPTIMAL_MARGIN_LB:.0f} lb below prediction): "
+        f"{sum(r[1].suspect_non_optimal for r in rows)}"
+    )
+    print(
+        f"solve time per case: median {statistics.median(walls):.2f} s, "
+        f"worst {max(walls):.2f} s (goal: median < 0.5 s)"
+    )
     if weights.size:
-        print(f"injected weight: mean {weights.mean():.1f} lb, std {weights.std():.1f}, "
-              f"min {weights.min():.1f}, max {weights.max():.1f}")  # fmt: skip
+        print(
+            f"injected weight: mean {weights.mean():.1f} lb, std {weights.std():.1f}, "
+            f"min {weights.min():.1f}, max {weights.max():.1f}"
+        )
     gaps = []
     for k, o, _, _ in rows[: args.free_cases]:
         if o.converged:
@@ -73,8 +86,10 @@ def main() -> None:
             if f.converged:
                 gaps.append(f.gap_lb)
     if gaps:
-        print(f"free-control minus table optimum over {len(gaps)} cases: mean {np.mean(gaps):.1f}"
-              f" lb, min {min(gaps):.1f}, max {max(gaps):.1f}")  # fmt: skip
+        print(
+            f"free-control minus table optimum over {len(gaps)} cases: mean {np.mean(gaps):.1f}"
+            f" lb, min {min(gaps):.1f}, max {max(gaps):.1f}"
+        )
 
 
 if __name__ == "__main__":

@@ -16,10 +16,10 @@ import time
 
 import numpy as np
 
-from sim_core.dispersions import Dispersions, sample_case
-from sim_core.guidance_pc import GuidanceFailed
-from sim_core.guidance_pc_optimal import fly_pc_optimal, nominal_law
-from sim_core.optimize import optimize_case
+from sim_core.methods.optimize import optimize_case
+from sim_core.methods.pc import GuidanceFailed
+from sim_core.methods.pc_optimal import fly_pc_optimal, nominal_law
+from sim_core.uncertainty.dispersions import Dispersions, sample_case
 
 NEVER = 1_000_000
 
@@ -61,11 +61,13 @@ def main() -> None:
     for s in strategies:
         r = rows[s]
         gaps = np.array([x[1] for x in r if np.isfinite(x[1])])
-        print(f"{_name(s)}: inside box {sum(x[0] for x in r)}/{len(r)}; below paired optimum "
-              f"mean {np.mean(gaps):.1f} lb, max {np.max(gaps):.1f} lb; ipopt solves per flight "
-              f"mean {np.mean([x[4] for x in r]):.1f}; per case median wall "
-              f"{statistics.median(x[2] for x in r):.2f} s, CPU "
-              f"{statistics.median(x[3] for x in r):.2f} s")  # fmt: skip
+        print(
+            f"{_name(s)}: inside box {sum(x[0] for x in r)}/{len(r)}; below paired optimum "
+            f"mean {np.mean(gaps):.1f} lb, max {np.max(gaps):.1f} lb; ipopt solves per flight "
+            f"mean {np.mean([x[4] for x in r]):.1f}; per case median wall "
+            f"{statistics.median(x[2] for x in r):.2f} s, CPU "
+            f"{statistics.median(x[3] for x in r):.2f} s"
+        )
 
 
 def _name(s: tuple[int, ...]) -> str:

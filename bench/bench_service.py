@@ -50,9 +50,22 @@ def bench_submit(tmp: Path, submits: int, prepare_cases: int) -> None:
     env = {k: v for k, v in os.environ.items() if not k.startswith("ASCENT_API_TOKEN")}
     env["PYTHONPATH"] = str(REPO)
     max_cases = Settings.from_env().max_cases
-    proc = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port),
-                             "--data-dir", str(tmp / "data"), "--log-level", "warning"],
-                            cwd=REPO, env=env)  # fmt: skip
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "service.cli",
+            "serve",
+            "--port",
+            str(port),
+            "--data-dir",
+            str(tmp / "data"),
+            "--log-level",
+            "warning",
+        ],
+        cwd=REPO,
+        env=env,
+    )
     url = f"http://127.0.0.1:{port}"
     try:
         t_end = time.monotonic() + 120
@@ -77,10 +90,12 @@ def bench_submit(tmp: Path, submits: int, prepare_cases: int) -> None:
             extra = c.post("/api/v1/campaigns", json={"cases": max_cases, "methods": ["pc"]})
             prep_id = extra.json()["id"]  # no openloop: its preparation is sampling alone
         ms = [x * 1e3 for x in lat]
-        print(f"submit of a {max_cases}-case campaign (6 methods) over HTTP, {submits} submits: "
-              f"median {statistics.median(ms):.1f} ms, max {max(ms):.1f} ms, min {min(ms):.1f} "
-              f"ms; then: status {camp['status']}, sampling {camp['sampling']}, cases "
-              f"{camp['cases_ready']} of {camp['n_cases']}")  # fmt: skip
+        print(
+            f"submit of a {max_cases}-case campaign (6 methods) over HTTP, {submits} submits: "
+            f"median {statistics.median(ms):.1f} ms, max {max(ms):.1f} ms, min {min(ms):.1f} "
+            f"ms; then: status {camp['status']}, sampling {camp['sampling']}, cases "
+            f"{camp['cases_ready']} of {camp['n_cases']}"
+        )
         print("  each [ms]: " + " ".join(f"{x:.0f}" for x in ms))
     finally:
         proc.terminate()
@@ -92,10 +107,12 @@ def bench_submit(tmp: Path, submits: int, prepare_cases: int) -> None:
         prepare_step(eng, prep_id)
         n += CHUNK_CASES
     t = time.perf_counter() - t0
-    print(f"worker preparation (a {max_cases}-case pc campaign): {n} cases sampled and stored "
-          f"in {t:.2f} s ({n / t:.0f} cases/s, so {max_cases} cases in about "
-          f"{max_cases / (n / t):.0f} s, in chunks of {CHUNK_CASES} between the worker's other "
-          "work)")  # fmt: skip
+    print(
+        f"worker preparation (a {max_cases}-case pc campaign): {n} cases sampled and stored "
+        f"in {t:.2f} s ({n / t:.0f} cases/s, so {max_cases} cases in about "
+        f"{max_cases / (n / t):.0f} s, in chunks of {CHUNK_CASES} between the worker's other "
+        "work)"
+    )
     eng.dispose()
 
 
@@ -104,26 +121,40 @@ def _fill(url: str, path: Path, runs: int) -> float:
     n_cases = runs // len(METHODS)
     con = sqlite3.connect(path)
     con.execute("PRAGMA synchronous = OFF")
-    con.execute("INSERT INTO campaigns (id, name, kind, seed, n_cases, definition, status, "
-                "created_at, updated_at, cases_ready, prepared_at) VALUES (1, 'bench', "
-                "'dispersion', 1, ?, '{}', 'running', '2026-01-01', '2026-01-01', ?, "
-                "'2026-01-01')", (n_cases, n_cases))  # fmt: skip
-    con.executemany("INSERT INTO cases (campaign_id, case_index, draws, \"case\") VALUES "
-                    "(1, ?, '{}', '{}')", ((k,) for k in range(n_cases)))  # fmt: skip
+    con.execute(
+        "INSERT INTO campaigns (id, name, kind, seed, n_cases, definition, status, "
+        "created_at, updated_at, cases_ready, prepared_at) VALUES (1, 'bench', "
+        "'dispersion', 1, ?, '{}', 'running', '2026-01-01', '2026-01-01', ?, "
+        "'2026-01-01')",
+        (n_cases, n_cases),
+    )
+    con.executemany(
+        "INSERT INTO cases (campaign_id, case_index, draws, \"case\") VALUES (1, ?, '{}', '{}')",
+        ((k,) for k in range(n_cases)),
+    )
     rng = random.Random(1)
 
     def rows():
         for k in range(n_cases):
             for m in METHODS:
                 u = rng.random()
-                status = ("done" if u < 0.9 else "failed" if u < 0.95 else
-                          "queued" if u < 0.99 else "running")  # fmt: skip
+                status = (
+                    "done"
+                    if u < 0.9
+                    else "failed"
+                    if u < 0.95
+                    else "queued"
+                    if u < 0.99
+                    else "running"
+                )
                 wall = rng.lognormvariate(0.0, 1.0) if status in ("done", "failed") else None
                 yield (k, m, status, wall)
 
     t0 = time.perf_counter()
-    insert = ("INSERT INTO runs (campaign_id, case_index, method, status, attempt, deaths, "
-              "errors, wall_time_s) VALUES (1, ?, ?, ?, 1, 0, 0, ?)")  # fmt: skip
+    insert = (
+        "INSERT INTO runs (campaign_id, case_index, method, status, attempt, deaths, "
+        "errors, wall_time_s) VALUES (1, ?, ?, ?, 1, 0, 0, ?)"
+    )
     con.executemany(insert, rows())
     con.commit()
     con.execute("PRAGMA wal_checkpoint(TRUNCATE)")  # the steady state of a long-running store
@@ -139,13 +170,17 @@ def _old_scan(engine) -> None:
 
     wall = Run.wall_time_s
     with engine.begin() as conn:
-        conn.execute(sa.select(Run.method, Run.status, sa.func.count())
-                     .group_by(Run.method, Run.status)).all()  # fmt: skip
-        buckets = [sa.func.sum(sa.case((wall <= b, 1), else_=0))
-                   for b in metrics.DURATION_BUCKETS_S]  # fmt: skip
-        conn.execute(sa.select(Run.method, sa.func.count(), sa.func.sum(wall), *buckets)
-                     .where(Run.status == "done", wall.is_not(None))
-                     .group_by(Run.method)).all()  # fmt: skip
+        conn.execute(
+            sa.select(Run.method, Run.status, sa.func.count()).group_by(Run.method, Run.status)
+        ).all()
+        buckets = [
+            sa.func.sum(sa.case((wall <= b, 1), else_=0)) for b in metrics.DURATION_BUCKETS_S
+        ]
+        conn.execute(
+            sa.select(Run.method, sa.func.count(), sa.func.sum(wall), *buckets)
+            .where(Run.status == "done", wall.is_not(None))
+            .group_by(Run.method)
+        ).all()
 
 
 def _timed(fn, repeat: int = 5) -> float:
@@ -167,9 +202,11 @@ def bench_metrics(tmp: Path, runs: int) -> None:
     assert f'ascent_runs_done_total{{method="{METHODS[0]}"}}' in text
     t_scrape = _timed(lambda: generate_latest(reg))
     t_old = _timed(lambda: _old_scan(engine), repeat=3)
-    print(f"/metrics with {runs} runs in SQLite (filled in {t_fill:.1f} s, triggers on): "
-          f"scrape {t_scrape * 1e3:.2f} ms (median of 5); the full-scan GROUP BY it replaced: "
-          f"{t_old * 1e3:.0f} ms")  # fmt: skip
+    print(
+        f"/metrics with {runs} runs in SQLite (filled in {t_fill:.1f} s, triggers on): "
+        f"scrape {t_scrape * 1e3:.2f} ms (median of 5); the full-scan GROUP BY it replaced: "
+        f"{t_old * 1e3:.0f} ms"
+    )
     engine.dispose()
 
 

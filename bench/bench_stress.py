@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from sim_core.dispersions import VARIABLES, Dispersions, sample_case
-from sim_core.guidance_nn import HANDOVER_KEY
+from sim_core.methods.nn.guidance import HANDOVER_KEY
+from sim_core.uncertainty.dispersions import VARIABLES, Dispersions, sample_case
 from worker.campaign import make_definition
 from worker.methods import MethodSettings, RunFailed, run_method
 
@@ -78,12 +78,16 @@ def main() -> None:
         rows = res[m]
         inside = sum(r[1] for r in rows)
         gaps = np.array([r[2] for r in rows if np.isfinite(r[2])])
-        gap = "" if m == "optimize" or not gaps.size else (
-            f"; below paired optimum: mean {np.mean(gaps):.1f} lb, max {np.max(gaps):.1f} lb"
-        )  # fmt: skip
-        print(f"{m}: in box {inside}/{len(rows)}{gap}; hand-overs to pc "
-              f"{sum(r[4] for r in rows)}; wall per case median "
-              f"{statistics.median(r[3] for r in rows):.2f} s")  # fmt: skip
+        gap = (
+            ""
+            if m == "optimize" or not gaps.size
+            else (f"; below paired optimum: mean {np.mean(gaps):.1f} lb, max {np.max(gaps):.1f} lb")
+        )
+        print(
+            f"{m}: in box {inside}/{len(rows)}{gap}; hand-overs to pc "
+            f"{sum(r[4] for r in rows)}; wall per case median "
+            f"{statistics.median(r[3] for r in rows):.2f} s"
+        )
         for r in rows:
             if not r[1]:
                 print(f"   case {r[0]}: {r[5] or 'outside the eq. 4.9 box'}")

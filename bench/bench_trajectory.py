@@ -16,9 +16,10 @@ import time
 
 import numpy as np
 
-from sim_core import codegen, flight
-from sim_core import constants as C
-from sim_core.case import Case
+from sim_core.compiled import codegen
+from sim_core.models import constants as C
+from sim_core.sim import flight
+from sim_core.sim.case import Case
 
 
 def dispersed_cases(n: int, seed: int) -> list[Case]:
@@ -64,8 +65,10 @@ def main() -> None:
             times.append(time.perf_counter() - t)
         med = statistics.median(times)
         t_flight = raw.states[-1, 7]
-        print(f"{dt:5.0f}s {raw.states.shape[0] - 1:6d} {med * 1e3:10.3f} {min(times) * 1e3:8.3f} "
-              f"{t_flight / med:10.0f}")  # fmt: skip
+        print(
+            f"{dt:5.0f}s {raw.states.shape[0] - 1:6d} {med * 1e3:10.3f} {min(times) * 1e3:8.3f} "
+            f"{t_flight / med:10.0f}"
+        )
     cases = dispersed_cases(args.cases, seed=1)
     x0s = np.array([c.initial_state() for c in cases])
     ps = np.array([c.parameters() for c in cases])
@@ -81,9 +84,11 @@ def main() -> None:
         wall = time.perf_counter() - t
         sim = sum(o.states[-1, 7] for o in out)
         ended = sum(o.end_reason == "meco" for o in out)
-        print(f"{threads} thread(s): {wall:.3f} s total, {wall / args.cases * 1e3:.3f} ms/case, "
-              f"sim/wall {sim / wall:.0f}, {ended}/{args.cases} reached MECO "
-              f"(first call, building the mapped function: {first:.3f} s)")  # fmt: skip
+        print(
+            f"{threads} thread(s): {wall:.3f} s total, {wall / args.cases * 1e3:.3f} ms/case, "
+            f"sim/wall {sim / wall:.0f}, {ended}/{args.cases} reached MECO "
+            f"(first call, building the mapped function: {first:.3f} s)"
+        )
 
 
 if __name__ == "__main__":

@@ -36,9 +36,9 @@ from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator, StrMethodFormatter
 from sqlalchemy.engine import Engine
 
-from sim_core import constants as C
-from sim_core.dispersions import VARIABLES
-from sim_core.results import TOL_APSIS_NMI
+from sim_core.models import constants as C
+from sim_core.sim.results import TOL_APSIS_NMI
+from sim_core.uncertainty.dispersions import VARIABLES
 from worker.db import CaseRow, Run
 from worker.trajectory_log import read_channel
 
@@ -57,14 +57,30 @@ STYLE: dict[str, Any] = {  # small type: the dashboard shows two plots side by s
     "figure.titlesize": 9.0,
 }
 BAD_COLOR = "tab:red"
-METHOD_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:cyan",
-                 "tab:olive", "tab:pink")  # fmt: skip
+METHOD_COLORS = (
+    "tab:blue",
+    "tab:orange",
+    "tab:green",
+    "tab:purple",
+    "tab:brown",
+    "tab:cyan",
+    "tab:olive",
+    "tab:pink",
+)
 # the dispersion panels: the drawn variables, then one atmosphere descriptor (8 panels, 2 x 4)
 DISPERSION_COLUMNS = (*VARIABLES, "density_deviation_at_200kft_pct")
 _THOUSANDS = StrMethodFormatter("{x:,.0f}")
-_RUN_COLUMNS = (Run.case_index, Run.method, Run.status, Run.mcap_path, Run.in_target_box,
-                Run.injected_weight_lb, Run.propellant_fraction, Run.perigee_altitude_nmi,
-                Run.apogee_altitude_nmi)  # fmt: skip
+_RUN_COLUMNS = (
+    Run.case_index,
+    Run.method,
+    Run.status,
+    Run.mcap_path,
+    Run.in_target_box,
+    Run.injected_weight_lb,
+    Run.propellant_fraction,
+    Run.perigee_altitude_nmi,
+    Run.apogee_altitude_nmi,
+)
 
 
 class NoPlotData(LookupError):
@@ -87,15 +103,22 @@ class CampaignData:
         return METHOD_COLORS[self.methods.index(method) % len(METHOD_COLORS)]
 
 
-def load_campaign_data(engine: Engine, campaign_id: int, data_dir: Path,
-                       methods: list[str] | None = None) -> CampaignData:  # fmt: skip
+def load_campaign_data(
+    engine: Engine, campaign_id: int, data_dir: Path, methods: list[str] | None = None
+) -> CampaignData:
     """The runs and draws of a campaign; `methods` fixes the order (default: sorted names)."""
     case_cols = [getattr(CaseRow, c) for c in DISPERSION_COLUMNS]
     with engine.connect() as conn:
-        runs = conn.execute(sa.select(*_RUN_COLUMNS).where(Run.campaign_id == campaign_id)
-                            .order_by(Run.method, Run.case_index)).all()  # fmt: skip
-        cases = conn.execute(sa.select(*case_cols).where(CaseRow.campaign_id == campaign_id)
-                             .order_by(CaseRow.case_index)).all()  # fmt: skip
+        runs = conn.execute(
+            sa.select(*_RUN_COLUMNS)
+            .where(Run.campaign_id == campaign_id)
+            .order_by(Run.method, Run.case_index)
+        ).all()
+        cases = conn.execute(
+            sa.select(*case_cols)
+            .where(CaseRow.campaign_id == campaign_id)
+            .order_by(CaseRow.case_index)
+        ).all()
     present = {r.method for r in runs}
     order = [m for m in (methods or sorted(present)) if m in present]
     return CampaignData(tuple(order), tuple(runs), tuple(cases), Path(data_dir))
@@ -177,14 +200,26 @@ def _profiles(data: CampaignData) -> Figure:
 
 def _histogram(ax: Axes, values: list[float], color: str, fmt: str, unit: str) -> None:
     v = np.asarray(values, dtype=float)
-    ax.hist(v, bins=min(30, max(5, int(math.sqrt(v.size)) * 2)), color=color, alpha=0.75,
-            edgecolor="white", linewidth=0.5)  # fmt: skip
+    ax.hist(
+        v,
+        bins=min(30, max(5, int(math.sqrt(v.size)) * 2)),
+        color=color,
+        alpha=0.75,
+        edgecolor="white",
+        linewidth=0.5,
+    )
     mean, std = float(v.mean()), float(v.std())
     ax.axvline(mean, color="0.15", lw=1.2, ls="--")
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.text(0.02, 0.95, f"n = {v.size}\nmean {mean:{fmt}} {unit}\nstd {std:{fmt}} {unit}",
-            transform=ax.transAxes, va="top", fontsize="small",
-            bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.8"})  # fmt: skip
+    ax.text(
+        0.02,
+        0.95,
+        f"n = {v.size}\nmean {mean:{fmt}} {unit}\nstd {std:{fmt}} {unit}",
+        transform=ax.transAxes,
+        va="top",
+        fontsize="small",
+        bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.8"},
+    )
 
 
 def _weights(data: CampaignData) -> Figure:
@@ -215,8 +250,9 @@ def _weights(data: CampaignData) -> Figure:
 
 
 def _box(x0: float, y0: float, x1: float, y1: float, color: str, label: str) -> Rectangle:
-    return Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor=color, edgecolor="0.3", alpha=0.5,
-                     label=label)  # fmt: skip
+    return Rectangle(
+        (x0, y0), x1 - x0, y1 - y0, facecolor=color, edgecolor="0.3", alpha=0.5, label=label
+    )
 
 
 def _apsides(data: CampaignData) -> Figure:
@@ -232,20 +268,41 @@ def _apsides(data: CampaignData) -> Figure:
         done = [r for r in data.done(m) if r.perigee_altitude_nmi is not None]
         ok = [r for r in done if r.in_target_box]
         bad = [r for r in done if not r.in_target_box]
-        ax.add_patch(_box(p_lo - tol, a_lo - tol, p_hi + tol, a_hi + tol, "0.85",
-                          "range + tolerance"))  # fmt: skip
+        ax.add_patch(
+            _box(p_lo - tol, a_lo - tol, p_hi + tol, a_hi + tol, "0.85", "range + tolerance")
+        )
         ax.add_patch(_box(p_lo, a_lo, p_hi, a_hi, "0.6", "eq. 4.9 range"))
         if ok:
-            ax.scatter([r.perigee_altitude_nmi for r in ok],
-                       [r.apogee_altitude_nmi for r in ok], s=12, color=data.color(m),
-                       label=f"inside ({len(ok)})", zorder=3)  # fmt: skip
+            ax.scatter(
+                [r.perigee_altitude_nmi for r in ok],
+                [r.apogee_altitude_nmi for r in ok],
+                s=12,
+                color=data.color(m),
+                label=f"inside ({len(ok)})",
+                zorder=3,
+            )
         if bad:
-            ax.scatter([r.perigee_altitude_nmi for r in bad],
-                       [r.apogee_altitude_nmi for r in bad], s=18, color=BAD_COLOR,
-                       marker="x", label=f"outside ({len(bad)})", zorder=4)  # fmt: skip
+            ax.scatter(
+                [r.perigee_altitude_nmi for r in bad],
+                [r.apogee_altitude_nmi for r in bad],
+                s=18,
+                color=BAD_COLOR,
+                marker="x",
+                label=f"outside ({len(bad)})",
+                zorder=4,
+            )
             # the box is a speck at this scale: mark where it is
-            ax.plot([0.5 * (p_lo + p_hi)], [0.5 * (a_lo + a_hi)], marker="s", ms=7, mfc="none",
-                    mec="0.15", ls="none", label="target box", zorder=5)  # fmt: skip
+            ax.plot(
+                [0.5 * (p_lo + p_hi)],
+                [0.5 * (a_lo + a_hi)],
+                marker="s",
+                ms=7,
+                mfc="none",
+                mec="0.15",
+                ls="none",
+                label="target box",
+                zorder=5,
+            )
         ax.set_title(f"{m}: mean apsides at MECO", loc="left")
         ax.set_xlabel("perigee altitude [nmi]")
         ax.set_ylabel("apogee altitude [nmi]")
@@ -271,8 +328,13 @@ def _dispersions(data: CampaignData) -> Figure:
     for ax, name in zip(axes, DISPERSION_COLUMNS, strict=True):
         vals = [getattr(c, name) for c in data.cases if getattr(c, name) is not None]
         if vals:
-            ax.hist(vals, bins=min(25, max(5, len(vals) // 2)), color="0.45",
-                    edgecolor="white", linewidth=0.5)  # fmt: skip
+            ax.hist(
+                vals,
+                bins=min(25, max(5, len(vals) // 2)),
+                color="0.45",
+                edgecolor="white",
+                linewidth=0.5,
+            )
         ax.set_xlabel(name)
         ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))

@@ -17,10 +17,10 @@ from pydantic import ValidationError
 
 from service.cli_types import positive_int
 from service.errors import UserError
-from sim_core import constants as C
-from sim_core.aero import AeroTableError, AeroTables, load_tables
-from sim_core.case import Case
-from sim_core.results import FlightResult
+from sim_core.models import constants as C
+from sim_core.models.aero import AeroTableError, AeroTables, load_tables
+from sim_core.sim.case import Case
+from sim_core.sim.results import FlightResult
 
 METHODS = ("openloop", "optimize", "pc", "pc-optimal", "nn", "nn-thesis", "peg", "peg-delayed")
 
@@ -80,7 +80,7 @@ def _fly(args: argparse.Namespace) -> tuple[FlightResult, dict[str, object]]:
         return _nn(case, aero, args)
     if args.method in ("peg", "peg-delayed"):
         return _peg(case, aero, args)
-    from sim_core.openloop import fly_openloop
+    from sim_core.methods.openloop import fly_openloop
 
     try:
         r = fly_openloop(case, args.alpha_table_deg, args.meco_velocity_fps, args.step_s, aero)
@@ -92,12 +92,15 @@ def _fly(args: argparse.Namespace) -> tuple[FlightResult, dict[str, object]]:
 def _guided(
     case: Case, aero: AeroTables | None, args: argparse.Namespace
 ) -> tuple[FlightResult, dict[str, object]]:
-    from sim_core.guidance_pc import fly_pc
-    from sim_core.guidance_pc_optimal import fly_pc_optimal
+    from sim_core.methods.pc import fly_pc
+    from sim_core.methods.pc_optimal import fly_pc_optimal
 
     fly = fly_pc if args.method == "pc" else fly_pc_optimal
-    print("flying with guidance (the first run builds and compiles the inner loop: a few "
-          "minutes once, cached in ~/.cache/ascent)...", file=sys.stderr)  # fmt: skip
+    print(
+        "flying with guidance (the first run builds and compiles the inner loop: a few "
+        "minutes once, cached in ~/.cache/ascent)...",
+        file=sys.stderr,
+    )
     r = _flown(lambda: fly(case, args.step_s, aero))
     g = r.details.get("guidance", [])
     n = len(g) if isinstance(g, list) else 0
@@ -109,7 +112,7 @@ def _nn(
     case: Case, aero: AeroTables | None, args: argparse.Namespace
 ) -> tuple[FlightResult, dict[str, object]]:
     from service.cli_nn import load_model_or_error
-    from sim_core.guidance_nn import THESIS, NNOptions, fly_nn
+    from sim_core.methods.nn.guidance import THESIS, NNOptions, fly_nn
 
     model = load_model_or_error(args.model)
     options = THESIS if args.method == "nn-thesis" else NNOptions()
@@ -120,7 +123,7 @@ def _nn(
 def _peg(
     case: Case, aero: AeroTables | None, args: argparse.Namespace
 ) -> tuple[FlightResult, dict[str, object]]:
-    from sim_core.guidance_peg import PegOptions, fly_peg
+    from sim_core.methods.peg.guidance import PegOptions, fly_peg
 
     q = args.peg_delay_dynamic_pressure_psf
     if not (math.isfinite(q) and 0.0 < q <= 1000.0):
@@ -134,7 +137,7 @@ def _peg(
 
 def _flown(fly: Callable[[], FlightResult]) -> FlightResult:
     """A guided flight; its failure (or a bad case) as a one-line user error."""
-    from sim_core.guidance_pc import GuidanceFailed
+    from sim_core.methods.pc import GuidanceFailed
 
     try:
         return fly()
@@ -148,19 +151,24 @@ def _phases(r: FlightResult) -> dict[str, object]:
     """The number of guidance intervals of a flight and how many of each phase."""
     g = r.details.get("guidance", [])
     phases = [e.get("phase") for e in g] if isinstance(g, list) else []
-    return {"guidance_intervals": len(phases),
-            "phases": {p: phases.count(p) for p in dict.fromkeys(phases)}}  # fmt: skip
+    return {
+        "guidance_intervals": len(phases),
+        "phases": {p: phases.count(p) for p in dict.fromkeys(phases)},
+    }
 
 
 def _optimize(
     case: Case, aero: AeroTables | None, args: argparse.Namespace
 ) -> tuple[FlightResult, dict[str, object]]:
-    from sim_core.optimize import optimize_case
+    from sim_core.methods.optimize import optimize_case
 
     if not 0.05 <= args.step_s <= 10.0:
         raise UserError("--step-s: must be within 0.05..10 s")
-    print("optimizing (the first run builds and compiles the NLP: a few minutes once, "
-          "cached in ~/.cache/ascent)...", file=sys.stderr)  # fmt: skip
+    print(
+        "optimizing (the first run builds and compiles the NLP: a few minutes once, "
+        "cached in ~/.cache/ascent)...",
+        file=sys.stderr,
+    )
     opt = optimize_case(case, aero, check_step_s=args.step_s)
     if opt.flight is None:
         raise UserError(f"optimization did not converge: {opt.reason}")
@@ -176,7 +184,7 @@ def _optimize(
         "suspect_non_optimal": opt.suspect_non_optimal,
     }
     if args.free_control:
-        from sim_core.free_control import optimize_free
+        from sim_core.methods.free_control import optimize_free
 
         free = optimize_free(case, aero, opt)
         extra |= {
@@ -190,8 +198,10 @@ def _optimize(
 
 def _print_summary(result: FlightResult) -> None:
     s = result.summary.model_dump()
-    print(f"method {result.method}: {s['end_reason']} at t = {s['meco_time_s']:.2f} s "
-          f"({result.wall_time_s * 1e3:.1f} ms wall)")  # fmt: skip
+    print(
+        f"method {result.method}: {s['end_reason']} at t = {s['meco_time_s']:.2f} s "
+        f"({result.wall_time_s * 1e3:.1f} ms wall)"
+    )
     print(f"{'':24s} {'this run':>14s} {'thesis optimum':>15s}")
     for key, ref in THESIS_NOMINAL.items():
         print(f"{key:24s} {s[key]:14.3f} {ref:15.3f}")
@@ -227,8 +237,9 @@ def cmd_build(args: argparse.Namespace) -> int:
     from worker.build import build_all, progress_line
 
     t0 = time.perf_counter()
-    out = build_all(lambda k, n, b: print(progress_line(k, n, b), file=sys.stderr, flush=True),
-                    args.jobs)  # fmt: skip
+    out = build_all(
+        lambda k, n, b: print(progress_line(k, n, b), file=sys.stderr, flush=True), args.jobs
+    )
     failed = [b.name for b in out if b.status != "built"]
     if failed:
         raise UserError(f"could not build {', '.join(failed)} (is a C compiler installed?)")
@@ -245,8 +256,12 @@ def _add_build_command(sub: Any) -> None:
         "the cache (ASCENT_CACHE_DIR, default ~/.cache/ascent), one process per library. "
         "Nothing is done for what is already built.",
     )
-    b.add_argument("--jobs", type=positive_int, default=2,
-                   help="libraries built in parallel (default: %(default)s)")  # fmt: skip
+    b.add_argument(
+        "--jobs",
+        type=positive_int,
+        default=2,
+        help="libraries built in parallel (default: %(default)s)",
+    )
     b.set_defaults(func=cmd_build)
 
 
@@ -268,15 +283,24 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         description="Fly one case from staging to MECO. With no options: the thesis' nominal "
         "alpha table (Table 4.1) and MECO velocity, nominal case.",
     )
-    fly.add_argument("--method", choices=METHODS, default="openloop",
-                     help="guidance method (default: openloop)")  # fmt: skip
-    fly.add_argument("--alpha-table-deg", type=_floats, default=list(C.ALPHA_TABLE_NOMINAL_DEG),
-                     metavar="A1,...,A10",
-                     help="angle of attack [deg] at relative velocities "
-                     + ", ".join(f"{v / 1000:g}" for v in C.ALPHA_NODES_VR_FPS)
-                     + " kft/s (default: thesis Table 4.1)")  # fmt: skip
-    fly.add_argument("--meco-velocity-fps", type=float, default=C.MECO_VELOCITY_NOMINAL_FPS,
-                     help="inertial velocity at MECO [ft/s] (default: %(default)s)")  # fmt: skip
+    fly.add_argument(
+        "--method", choices=METHODS, default="openloop", help="guidance method (default: openloop)"
+    )
+    fly.add_argument(
+        "--alpha-table-deg",
+        type=_floats,
+        default=list(C.ALPHA_TABLE_NOMINAL_DEG),
+        metavar="A1,...,A10",
+        help="angle of attack [deg] at relative velocities "
+        + ", ".join(f"{v / 1000:g}" for v in C.ALPHA_NODES_VR_FPS)
+        + " kft/s (default: thesis Table 4.1)",
+    )
+    fly.add_argument(
+        "--meco-velocity-fps",
+        type=float,
+        default=C.MECO_VELOCITY_NOMINAL_FPS,
+        help="inertial velocity at MECO [ft/s] (default: %(default)s)",
+    )
     fly.add_argument(
         "--case",
         metavar="FILE.json",
@@ -287,21 +311,34 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         metavar="FILE.csv",
         help="aero tables in the stand-in's CSV format (default: shipped stand-in)",
     )
-    fly.add_argument("--step-s", type=float, default=1.0,
-                     help="RK4 integration step [s] (default: %(default)s)")  # fmt: skip
-    fly.add_argument("--json", action="store_true",
-                     help="print the MECO summary as one JSON object")  # fmt: skip
-    fly.add_argument("--free-control", action="store_true",
-                     help="with --method optimize: also solve the free-control optimum and "
-                     "report the cost of the 10-node table (parameterization gap)")  # fmt: skip
-    fly.add_argument("--model", metavar="MODEL.json",
-                     help="with --method nn / nn-thesis: a shipped model's name (default, "
-                     "thesis-1sigma: the thesis' 1-sigma training domain) or a model file of "
-                     "`ascent nn train` (default: default)")  # fmt: skip
-    fly.add_argument("--peg-delay-dynamic-pressure-psf", type=float, default=25.0,
-                     metavar="Q", help="with --method peg-delayed: fly the nominal alpha table "
-                     "until the dynamic pressure falls below Q [psf], then PEG (default: "
-                     "%(default)s)")  # fmt: skip
+    fly.add_argument(
+        "--step-s", type=float, default=1.0, help="RK4 integration step [s] (default: %(default)s)"
+    )
+    fly.add_argument(
+        "--json", action="store_true", help="print the MECO summary as one JSON object"
+    )
+    fly.add_argument(
+        "--free-control",
+        action="store_true",
+        help="with --method optimize: also solve the free-control optimum and "
+        "report the cost of the 10-node table (parameterization gap)",
+    )
+    fly.add_argument(
+        "--model",
+        metavar="MODEL.json",
+        help="with --method nn / nn-thesis: a shipped model's name (default, "
+        "thesis-1sigma: the thesis' 1-sigma training domain) or a model file of "
+        "`ascent nn train` (default: default)",
+    )
+    fly.add_argument(
+        "--peg-delay-dynamic-pressure-psf",
+        type=float,
+        default=25.0,
+        metavar="Q",
+        help="with --method peg-delayed: fly the nominal alpha table "
+        "until the dynamic pressure falls below Q [psf], then PEG (default: "
+        "%(default)s)",
+    )
     fly.add_argument("--mcap", metavar="FILE.mcap", help="write the time histories as MCAP")
     fly.add_argument("--plot", metavar="FILE.png", help="write a plot of the time histories")
     fly.set_defaults(func=cmd_fly)

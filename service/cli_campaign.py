@@ -30,9 +30,11 @@ def _settings(args: argparse.Namespace) -> Any:
     from worker.config import Settings
 
     try:
-        return Settings.from_env(database_url=getattr(args, "db", None),
-                                 data_dir=getattr(args, "data_dir", None),
-                                 executor=getattr(args, "executor", None))  # fmt: skip
+        return Settings.from_env(
+            database_url=getattr(args, "db", None),
+            data_dir=getattr(args, "data_dir", None),
+            executor=getattr(args, "executor", None),
+        )
     except ValidationError as exc:
         from worker.campaign import definition_error
 
@@ -47,8 +49,9 @@ def _engine(settings: Any) -> Any:
     try:
         upgrade_schema(settings.url)
     except sa.exc.SQLAlchemyError as exc:
-        raise _user_error(f"database {settings.url}: {exc.__class__.__name__}: "
-                          f"{str(exc).splitlines()[0]}") from None  # fmt: skip
+        raise _user_error(
+            f"database {settings.url}: {exc.__class__.__name__}: {str(exc).splitlines()[0]}"
+        ) from None
     return make_engine(settings.url)
 
 
@@ -91,19 +94,29 @@ class Progress:
             fin = fins[m]
             t = eta_s(total - fin, fin - self.start_done.get(m, 0), elapsed)
             eta = "?" if t is None else f"{t:.0f} s"
-            print(f"{m:>10s}: {fin}/{total} finished ({c.get('done', 0)} done, "
-                  f"{c.get('failed', 0) + c.get('timeout', 0)} failed), "
-                  f"{c.get('running', 0)} running, ETA {eta}", file=sys.stderr)  # fmt: skip
+            print(
+                f"{m:>10s}: {fin}/{total} finished ({c.get('done', 0)} done, "
+                f"{c.get('failed', 0) + c.get('timeout', 0)} failed), "
+                f"{c.get('running', 0)} running, ETA {eta}",
+                file=sys.stderr,
+            )
 
 
 TABLE_COLUMNS = (  # (header, MethodStats field, format)
-    ("done", "done", "5d"), ("failed", "failed", "6d"), ("timeout", "timeout", "7d"),
-    ("success%", "success_pct", "8.1f"), ("in-box%", "in_box_pct", "7.1f"),
-    ("W mean", "injected_weight_mean_lb", "9.1f"), ("W std", "injected_weight_std_lb", "7.1f"),
-    ("W min", "injected_weight_min_lb", "9.1f"), ("W max", "injected_weight_max_lb", "9.1f"),
-    ("gap opt", "paired_gap_mean_lb", "8.1f"), ("dV loss", "paired_dv_loss_mean_fps", "7.1f"),
-    ("s/run", "wall_time_mean_s", "7.3f"), ("to pc", "domain_guard_handovers", "5d"),
-)  # fmt: skip
+    ("done", "done", "5d"),
+    ("failed", "failed", "6d"),
+    ("timeout", "timeout", "7d"),
+    ("success%", "success_pct", "8.1f"),
+    ("in-box%", "in_box_pct", "7.1f"),
+    ("W mean", "injected_weight_mean_lb", "9.1f"),
+    ("W std", "injected_weight_std_lb", "7.1f"),
+    ("W min", "injected_weight_min_lb", "9.1f"),
+    ("W max", "injected_weight_max_lb", "9.1f"),
+    ("gap opt", "paired_gap_mean_lb", "8.1f"),
+    ("dV loss", "paired_dv_loss_mean_fps", "7.1f"),
+    ("s/run", "wall_time_mean_s", "7.3f"),
+    ("to pc", "domain_guard_handovers", "5d"),
+)
 
 
 def _cell(value: object, fmt: str) -> str:
@@ -118,18 +131,22 @@ def campaign_table(engine: Any, campaign_id: int) -> str:
     gap to the optimum, wall time, next to the thesis' figures."""
     from worker.stats import THESIS_FIGURES, method_stats
 
-    head = f"{'method':>10s} " + " ".join(
-        f"{h:>{int(f.split('.')[0].rstrip('df'))}s}" for h, _, f in TABLE_COLUMNS
-    ) + "  thesis"  # fmt: skip
+    head = (
+        f"{'method':>10s} "
+        + " ".join(f"{h:>{int(f.split('.')[0].rstrip('df'))}s}" for h, _, f in TABLE_COLUMNS)
+        + "  thesis"
+    )
     lines = [head, "-" * len(head)]
     for st in method_stats(engine, campaign_id):
         d = st.as_dict()
         cells = " ".join(_cell(d[k], f) for _, k, f in TABLE_COLUMNS)
         lines.append(f"{st.method:>10s} {cells}  {THESIS_FIGURES.get(st.method, '')}")
-    lines.append("W: injected weight [lb] of done runs; gap opt / dV loss: mean paired "
-                 "shortfall against optimize on the same case [lb] / [ft/s]; s/run: wall time "
-                 "per run; to pc: runs the NN's domain guard handed to the "
-                 "predictor-corrector")  # fmt: skip
+    lines.append(
+        "W: injected weight [lb] of done runs; gap opt / dV loss: mean paired "
+        "shortfall against optimize on the same case [lb] / [ft/s]; s/run: wall time "
+        "per run; to pc: runs the NN's domain guard handed to the "
+        "predictor-corrector"
+    )
     return "\n".join(lines)
 
 
@@ -139,41 +156,69 @@ def compare_table(engine: Any, first_id: int, second_id: int) -> str:
 
     from worker.db import Run
 
-    parts = [f"campaign {first_id}", campaign_table(engine, first_id), "",
-             f"campaign {second_id}", campaign_table(engine, second_id), ""]  # fmt: skip
+    parts = [
+        f"campaign {first_id}",
+        campaign_table(engine, first_id),
+        "",
+        f"campaign {second_id}",
+        campaign_table(engine, second_id),
+        "",
+    ]
     with engine.begin() as conn:
         rows = conn.execute(
-            sa.select(Run.campaign_id, Run.method, Run.case_index, Run.injected_weight_lb)
-            .where(Run.campaign_id.in_((first_id, second_id)), Run.status == "done")
-        ).all()  # fmt: skip
+            sa.select(Run.campaign_id, Run.method, Run.case_index, Run.injected_weight_lb).where(
+                Run.campaign_id.in_((first_id, second_id)), Run.status == "done"
+            )
+        ).all()
     w: dict[tuple[int, str, int], float] = {
         (r.campaign_id, r.method, r.case_index): r.injected_weight_lb for r in rows
     }
-    parts.append(f"paired differences (campaign {second_id} - campaign {first_id}, same method "
-                 "and case index):")  # fmt: skip
+    parts.append(
+        f"paired differences (campaign {second_id} - campaign {first_id}, same method "
+        "and case index):"
+    )
     for m in sorted({k[1] for k in w}):
-        d = [w[(second_id, m, k)] - w[(first_id, m, k)] for (c, mm, k) in w
-             if c == first_id and mm == m and (second_id, m, k) in w]  # fmt: skip
+        d = [
+            w[(second_id, m, k)] - w[(first_id, m, k)]
+            for (c, mm, k) in w
+            if c == first_id and mm == m and (second_id, m, k) in w
+        ]
         if d:
             mean = sum(d) / len(d)
-            print_line = (f"{m:>10s}: {len(d)} paired cases, injected weight difference mean "
-                          f"{mean:+.1f} lb, min {min(d):+.1f}, max {max(d):+.1f}")  # fmt: skip
+            print_line = (
+                f"{m:>10s}: {len(d)} paired cases, injected weight difference mean "
+                f"{mean:+.1f} lb, min {min(d):+.1f}, max {max(d):+.1f}"
+            )
             parts.append(print_line)
     return "\n".join(parts)
 
 
 # --- commands ----------------------------------------------------------------------------------
-def _run_worker(engine: Any, settings: Any, workers: int | None, campaign_id: int | None,
-                once: bool, progress: Progress | None) -> Any:  # fmt: skip
+def _run_worker(
+    engine: Any,
+    settings: Any,
+    workers: int | None,
+    campaign_id: int | None,
+    once: bool,
+    progress: Progress | None,
+) -> Any:
     from worker.engine import Worker
     from worker.executors import ExecutorUnavailable
 
-    w = Worker(engine, settings.data_dir, workers=workers, lease_s=settings.lease_s,
-               poll_s=settings.poll_s, executor=settings.executor)  # fmt: skip
+    w = Worker(
+        engine,
+        settings.data_dir,
+        workers=workers,
+        lease_s=settings.lease_s,
+        poll_s=settings.poll_s,
+        executor=settings.executor,
+    )
 
     def _stop(signum: int, _frame: Any) -> None:
-        print(f"ascent: signal {signum}: stopping (in-flight runs go back to the queue)",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"ascent: signal {signum}: stopping (in-flight runs go back to the queue)",
+            file=sys.stderr,
+        )
         w.stop()
 
     old = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -195,16 +240,26 @@ def cmd_campaign_run(args: argparse.Namespace) -> int:
     methods = args.methods.split(",") if args.methods else None
     reqs = cli_verdicts.read_requirements(args.requirements) if args.requirements else None
     try:
-        d = make_definition(args.preset, cases=args.cases, seed=args.seed, methods=methods,
-                            kind=args.kind, name=args.name, requirements=reqs)  # fmt: skip
+        d = make_definition(
+            args.preset,
+            cases=args.cases,
+            seed=args.seed,
+            methods=methods,
+            kind=args.kind,
+            name=args.name,
+            requirements=reqs,
+        )
     except ValidationError as exc:
         raise _user_error(f"campaign definition: {definition_error(exc)}") from None
     max_cases = cli_verdicts._max_cases(args, d.cases) if args.until_decided else 0
     settings = _settings(args)
     engine = _engine(settings)
     cid = create_campaign(engine, d)
-    print(f"ascent: campaign {cid}: {d.kind}, {len(d.methods)} method(s) x cases, seed "
-          f"{d.seed}, data in {settings.data_dir}", file=sys.stderr)  # fmt: skip
+    print(
+        f"ascent: campaign {cid}: {d.kind}, {len(d.methods)} method(s) x cases, seed "
+        f"{d.seed}, data in {settings.data_dir}",
+        file=sys.stderr,
+    )
     if not args.until_decided:
         return _run_and_report(engine, settings, cid, args.workers)
     cli_verdicts.run_adaptive(engine, settings, cid, args.workers, max_cases)
@@ -244,8 +299,9 @@ def cmd_campaign_rerun(args: argparse.Namespace) -> int:
     methods = [args.method] if args.method else d.methods
     for m in methods:
         if m not in d.methods:
-            raise _user_error(f"--method {m}: not a method of campaign {args.id} "
-                              f"({', '.join(d.methods)})")  # fmt: skip
+            raise _user_error(
+                f"--method {m}: not a method of campaign {args.id} ({', '.join(d.methods)})"
+            )
     status = 0
     for m in methods:
         try:
@@ -255,12 +311,14 @@ def cmd_campaign_rerun(args: argparse.Namespace) -> int:
             status = 1
             continue
         s = r.summary
-        print(f"method {m}: {s.end_reason} at t = {s.meco_time_s:.2f} s, injected "
-              f"{s.injected_weight_lb:.1f} lb, perigee {s.perigee_altitude_nmi:.3f} nmi, "
-              f"apogee {s.apogee_altitude_nmi:.3f} nmi, altitude {s.altitude_gd_ft:.0f} ft, "
-              f"flight path {s.flight_path_i_deg:.3f} deg, "
-              f"{'inside' if s.in_target_box else 'OUTSIDE'} the box "
-              f"({r.wall_time_s:.2f} s wall)")  # fmt: skip
+        print(
+            f"method {m}: {s.end_reason} at t = {s.meco_time_s:.2f} s, injected "
+            f"{s.injected_weight_lb:.1f} lb, perigee {s.perigee_altitude_nmi:.3f} nmi, "
+            f"apogee {s.apogee_altitude_nmi:.3f} nmi, altitude {s.altitude_gd_ft:.0f} ft, "
+            f"flight path {s.flight_path_i_deg:.3f} deg, "
+            f"{'inside' if s.in_target_box else 'OUTSIDE'} the box "
+            f"({r.wall_time_s:.2f} s wall)"
+        )
     return status
 
 
@@ -319,17 +377,21 @@ def cmd_campaign_list(args: argparse.Namespace) -> int:
     engine = _engine(settings)
     with engine.begin() as conn:
         rows = conn.execute(sa.select(Campaign).order_by(Campaign.id)).all()
-    print(f"{'id':>5s} {'status':>9s} {'kind':>10s} {'cases':>6s} {'seed':>8s}  "
-          f"{'methods':20s} {'created (UTC)':19s}  name")  # fmt: skip
+    print(
+        f"{'id':>5s} {'status':>9s} {'kind':>10s} {'cases':>6s} {'seed':>8s}  "
+        f"{'methods':20s} {'created (UTC)':19s}  name"
+    )
     from worker.progress import method_counts
 
     for r in rows:
         counts = method_counts(engine, r.id)
         done = sum(c.get("done", 0) for c in counts.values())
         total = sum(sum(c.values()) for c in counts.values())
-        print(f"{r.id:5d} {r.status:>9s} {r.kind:>10s} {r.n_cases:6d} {r.seed:8d}  "
-              f"{','.join(r.definition.get('methods', [])):20s} "
-              f"{r.created_at:%Y-%m-%d %H:%M:%S}  {r.name} ({done}/{total} runs done)")  # fmt: skip
+        print(
+            f"{r.id:5d} {r.status:>9s} {r.kind:>10s} {r.n_cases:6d} {r.seed:8d}  "
+            f"{','.join(r.definition.get('methods', [])):20s} "
+            f"{r.created_at:%Y-%m-%d %H:%M:%S}  {r.name} ({done}/{total} runs done)"
+        )
     return 0
 
 
@@ -346,16 +408,23 @@ def cmd_worker(args: argparse.Namespace) -> int:
 
 
 def _executor_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--executor", metavar="local|dask://HOST:PORT",
-                   help="where runs execute: the local process pool (default: ASCENT_EXECUTOR "
-                   "or local) or a dask.distributed scheduler")  # fmt: skip
+    p.add_argument(
+        "--executor",
+        metavar="local|dask://HOST:PORT",
+        help="where runs execute: the local process pool (default: ASCENT_EXECUTOR "
+        "or local) or a dask.distributed scheduler",
+    )
 
 
 def _store_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--db", metavar="URL", help="database URL (default: ASCENT_DATABASE_URL "
-                   "or sqlite:///<data dir>/ascent.db)")  # fmt: skip
-    p.add_argument("--data-dir", metavar="DIR", help="data directory (default: "
-                   "ASCENT_DATA_DIR or ./data)")  # fmt: skip
+    p.add_argument(
+        "--db",
+        metavar="URL",
+        help="database URL (default: ASCENT_DATABASE_URL or sqlite:///<data dir>/ascent.db)",
+    )
+    p.add_argument(
+        "--data-dir", metavar="DIR", help="data directory (default: ASCENT_DATA_DIR or ./data)"
+    )
 
 
 def add_campaign_commands(subparsers: Any) -> None:
@@ -372,19 +441,25 @@ def add_campaign_commands(subparsers: Any) -> None:
         description="Create a campaign (cases x methods) and run it in this process; "
         "progress on stderr, a per-method table at the end.",
     )
-    run.add_argument("--preset", choices=PRESET_NAMES,
-                     help="thesis: 500 cases; optimize, pc, pc-optimal, openloop, nn, "
-                     "nn-thesis, peg-delayed. stress: 256 cases at 4 sigma (the 128 corners of "
-                     "the Table 5.1 variables, then random draws inside them), dispersed "
-                     "atmosphere; optimize, pc, pc-optimal, nn")  # fmt: skip
+    run.add_argument(
+        "--preset",
+        choices=PRESET_NAMES,
+        help="thesis: 500 cases; optimize, pc, pc-optimal, openloop, nn, "
+        "nn-thesis, peg-delayed. stress: 256 cases at 4 sigma (the 128 corners of "
+        "the Table 5.1 variables, then random draws inside them), dispersed "
+        "atmosphere; optimize, pc, pc-optimal, nn",
+    )
     run.add_argument("--cases", type=int, help="number of dispersed cases")
     run.add_argument("--seed", type=int, help="random seed (the draws depend on it and the index)")
     run.add_argument("--methods", metavar="M1,M2", help="comma-separated methods")
     run.add_argument("--kind", choices=("dispersion", "survey"), help="default: dispersion")
     run.add_argument("--name", help="a name for the campaign")
     run.add_argument("--workers", type=positive_int, help="pool processes (default: CPUs)")
-    run.add_argument("--requirements", metavar="FILE.json",
-                     help="a JSON list of requirements (default: the thesis')")  # fmt: skip
+    run.add_argument(
+        "--requirements",
+        metavar="FILE.json",
+        help="a JSON list of requirements (default: the thesis')",
+    )
     cli_verdicts.adaptive_options(run)
     _executor_option(run)
     _store_options(run)
@@ -429,9 +504,12 @@ def add_campaign_commands(subparsers: Any) -> None:
     _store_options(lst)
     lst.set_defaults(func=cmd_campaign_list)
 
-    wrk = subparsers.add_parser("worker", help="process queued runs of any campaign",
-                                description="Long-running worker: claims queued runs of any "
-                                "campaign until interrupted (SIGINT/SIGTERM).")  # fmt: skip
+    wrk = subparsers.add_parser(
+        "worker",
+        help="process queued runs of any campaign",
+        description="Long-running worker: claims queued runs of any "
+        "campaign until interrupted (SIGINT/SIGTERM).",
+    )
     wrk.add_argument("--workers", type=positive_int, help="pool processes (default: CPUs)")
     wrk.add_argument("--once", action="store_true", help="exit when no run is queued or running")
     _executor_option(wrk)

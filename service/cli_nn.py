@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from service.cli_types import positive_int, seed, sigma_scale
-from sim_core import constants as C
+from sim_core.models import constants as C
 
 DEFAULT_SEED = 431  # thesis 4.3.1; any seed but the campaigns' and benchmarks' (0, 1)
 
@@ -29,8 +29,8 @@ def _user_error(msg: str) -> Exception:
 def load_model_or_error(path: str | None) -> Any:
     """The model of a shipped model's name or a file (default: the shipped default model),
     or a UserError naming it."""
-    from sim_core.guidance_nn import model_path
-    from sim_core.nn_model import ModelError, load_model
+    from sim_core.methods.nn.guidance import model_path
+    from sim_core.methods.nn.model import ModelError, load_model
 
     try:
         return load_model(model_path(path))
@@ -43,7 +43,7 @@ def _log(msg: str) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from sim_core.nn_model import save_model
+    from sim_core.methods.nn.model import save_model
     from worker.nn_training import train_pipeline
 
     out = Path(args.out)

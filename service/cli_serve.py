@@ -83,8 +83,9 @@ class WorkerSupervisor:
         self.restarts = 0
         self._stopping = threading.Event()
         self._started = threading.Event()
-        self._thread = threading.Thread(target=self._supervise, name="worker-supervisor",
-                                        daemon=True)  # fmt: skip
+        self._thread = threading.Thread(
+            target=self._supervise, name="worker-supervisor", daemon=True
+        )
 
     def start(self) -> subprocess.Popen[bytes]:
         self._thread.start()
@@ -113,8 +114,10 @@ class WorkerSupervisor:
             if time.monotonic() - born >= HEALTHY_RUN_S:
                 backoff = BACKOFF_S[0]
             self.restarts += 1
-            _log(f"worker pid {self.child.pid} died ({_how(code)}); restarting it in "
-                 f"{backoff:g} s (restart {self.restarts})")  # fmt: skip
+            _log(
+                f"worker pid {self.child.pid} died ({_how(code)}); restarting it in "
+                f"{backoff:g} s (restart {self.restarts})"
+            )
             if self._stopping.wait(backoff):
                 return
             backoff = min(backoff * 2.0, BACKOFF_S[1])
@@ -143,9 +146,13 @@ def _stop(child: subprocess.Popen[bytes]) -> None:
 
 def _insecure_banner(host: str) -> None:
     line = "!" * 78
-    for msg in (line, f"INSECURE: serving on {host} WITHOUT A TOKEN (--insecure-no-token):",
-                "anyone who reaches this address can submit, read and cancel campaigns.",
-                TOKEN_HOWTO.split(", or pass")[0] + ".", line):  # fmt: skip
+    for msg in (
+        line,
+        f"INSECURE: serving on {host} WITHOUT A TOKEN (--insecure-no-token):",
+        "anyone who reaches this address can submit, read and cancel campaigns.",
+        TOKEN_HOWTO.split(", or pass")[0] + ".",
+        line,
+    ):
         logging.getLogger("ascent.api").warning(msg)
         _log(msg)
 
@@ -154,8 +161,10 @@ def _check_exposure(host: str, tokens: tuple[str, ...], insecure: bool) -> None:
     if tokens or is_loopback(host):
         return
     if not insecure:
-        raise UserError(f"refusing to serve on {host} (not a loopback address) without an "
-                        f"API token: {TOKEN_HOWTO}")  # fmt: skip
+        raise UserError(
+            f"refusing to serve on {host} (not a loopback address) without an "
+            f"API token: {TOKEN_HOWTO}"
+        )
     _insecure_banner(host)
 
 
@@ -177,15 +186,18 @@ def cmd_serve(args: argparse.Namespace) -> int:
     try:
         app = create_app(settings)  # schema upgraded here, before the worker opens the database
     except sa.exc.SQLAlchemyError as exc:
-        raise UserError(f"database {_shown(settings.url)}: {type(exc).__name__}: "
-                        f"{str(exc).splitlines()[0]}") from None  # fmt: skip
+        raise UserError(
+            f"database {_shown(settings.url)}: {type(exc).__name__}: {str(exc).splitlines()[0]}"
+        ) from None
     supervisor = WorkerSupervisor(settings, args.workers) if args.with_worker else None
     child = supervisor.start() if supervisor else None
-    auth = (f"{len(tokens)} token(s) accepted" if tokens
-            else "no token (ASCENT_API_TOKEN unset)")  # fmt: skip
+    auth = f"{len(tokens)} token(s) accepted" if tokens else "no token (ASCENT_API_TOKEN unset)"
     worker = f"; worker pid {child.pid} (restarted if it dies)" if child else ""
-    print(f"ascent: serving http://{args.host}:{args.port}/ ({auth}); database "
-          f"{_shown(settings.url)}{worker}", file=sys.stderr)  # fmt: skip
+    print(
+        f"ascent: serving http://{args.host}:{args.port}/ ({auth}); database "
+        f"{_shown(settings.url)}{worker}",
+        file=sys.stderr,
+    )
     config = uvicorn.Config(app, host=args.host, port=args.port, log_level=args.log_level)
     for name in ("uvicorn.access", "uvicorn.error"):  # after uvicorn configured its logging
         logging.getLogger(name).addFilter(RedactTokens())
@@ -207,23 +219,40 @@ def add_serve_command(subparsers: Any) -> None:
         description="Serve the HTTP API (/api/v1, docs at /api/v1/docs) and the dashboard (/). "
         "Settings from ASCENT_* variables (README); the options below override them.",
     )
-    p.add_argument("--host", default="127.0.0.1",
-                   help="address to bind (default: %(default)s; another than loopback needs "
-                   "ASCENT_API_TOKEN or --insecure-no-token)")  # fmt: skip
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to bind (default: %(default)s; another than loopback needs "
+        "ASCENT_API_TOKEN or --insecure-no-token)",
+    )
     p.add_argument("--port", type=int, default=8000, help="TCP port (default: %(default)s)")
-    p.add_argument("--insecure-no-token", action="store_true",
-                   help="serve a non-loopback address without a token (logged loudly)")  # fmt: skip
-    p.add_argument("--with-worker", action="store_true",
-                   help="also run a worker (a child process, restarted if it dies) for the "
-                   "queued campaigns")  # fmt: skip
-    p.add_argument("--workers", type=positive_int,
-                   help="with --with-worker: pool processes (default: CPUs)")  # fmt: skip
-    p.add_argument("--database-url", "--db", dest="db", metavar="URL",
-                   help="database URL (default: ASCENT_DATABASE_URL or "
-                   "sqlite:///<data dir>/ascent.db)")  # fmt: skip
-    p.add_argument("--data-dir", metavar="DIR",
-                   help="data directory (default: ASCENT_DATA_DIR or ./data)")  # fmt: skip
-    p.add_argument("--log-level", default="info",
-                   choices=("critical", "error", "warning", "info", "debug"),
-                   help="uvicorn log level (default: %(default)s)")  # fmt: skip
+    p.add_argument(
+        "--insecure-no-token",
+        action="store_true",
+        help="serve a non-loopback address without a token (logged loudly)",
+    )
+    p.add_argument(
+        "--with-worker",
+        action="store_true",
+        help="also run a worker (a child process, restarted if it dies) for the queued campaigns",
+    )
+    p.add_argument(
+        "--workers", type=positive_int, help="with --with-worker: pool processes (default: CPUs)"
+    )
+    p.add_argument(
+        "--database-url",
+        "--db",
+        dest="db",
+        metavar="URL",
+        help="database URL (default: ASCENT_DATABASE_URL or sqlite:///<data dir>/ascent.db)",
+    )
+    p.add_argument(
+        "--data-dir", metavar="DIR", help="data directory (default: ASCENT_DATA_DIR or ./data)"
+    )
+    p.add_argument(
+        "--log-level",
+        default="info",
+        choices=("critical", "error", "warning", "info", "debug"),
+        help="uvicorn log level (default: %(default)s)",
+    )
     p.set_defaults(func=cmd_serve)

@@ -8,8 +8,9 @@ from typing import TypeVar
 T = TypeVar("T", int, float)
 
 
-def _checked(parse: Callable[[str], T], what: str, ok: Callable[[T], bool], rule: str
-                ) -> Callable[[str], T]:  # fmt: skip
+def _checked(
+    parse: Callable[[str], T], what: str, ok: Callable[[T], bool], rule: str
+) -> Callable[[str], T]:
     def check(text: str) -> T:
         try:
             v = parse(text)

@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import StrMethodFormatter
 
-from sim_core.results import FlightResult, MecoSummary
+from sim_core.sim.results import FlightResult, MecoSummary
 
 FIGSIZE_IN = (14.0, 8.0)
 DPI = 150

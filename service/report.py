@@ -34,11 +34,25 @@ def _fmt(v: object) -> str:
 
 
 def _table(stats: list[MethodStats]) -> str:
-    keys = ["method", "runs", "done", "failed", "timeout", "success_pct", "in_box_pct",
-            "injected_weight_mean_lb", "injected_weight_std_lb", "injected_weight_min_lb",
-            "injected_weight_max_lb", "paired_gap_mean_lb", "paired_dv_loss_mean_fps",
-            "perigee_error_max_nmi", "apogee_error_max_nmi", "wall_time_mean_s",
-            "domain_guard_handovers"]  # fmt: skip
+    keys = [
+        "method",
+        "runs",
+        "done",
+        "failed",
+        "timeout",
+        "success_pct",
+        "in_box_pct",
+        "injected_weight_mean_lb",
+        "injected_weight_std_lb",
+        "injected_weight_min_lb",
+        "injected_weight_max_lb",
+        "paired_gap_mean_lb",
+        "paired_dv_loss_mean_fps",
+        "perigee_error_max_nmi",
+        "apogee_error_max_nmi",
+        "wall_time_mean_s",
+        "domain_guard_handovers",
+    ]
     head = "".join(f"<th>{k}</th>" for k in [*keys, "thesis"])
     body = ""
     for s in stats:
@@ -55,8 +69,11 @@ def build_report(engine: Engine, campaign_id: int, data_dir: Path, out_dir: Path
         camp = conn.execute(sa.select(Campaign).where(Campaign.id == campaign_id)).first()
         if camp is None:
             raise KeyError(f"campaign {campaign_id} not found")
-        runs = conn.execute(sa.select(Run).where(Run.campaign_id == campaign_id)
-                            .order_by(Run.method, Run.case_index)).all()  # fmt: skip
+        runs = conn.execute(
+            sa.select(Run)
+            .where(Run.campaign_id == campaign_id)
+            .order_by(Run.method, Run.case_index)
+        ).all()
     stats = method_stats(engine, campaign_id)
     data = load_campaign_data(engine, campaign_id, data_dir, camp.definition.get("methods"))
     sections = ""

@@ -64,8 +64,9 @@ def _sensitivity(s: SensitivityOut) -> Figure:
     methods = list(dict.fromkeys(o.method for o in s.outcomes))
     if not methods or not s.inputs:
         raise NoPlotData("no sensitivity yet")
-    fig = Figure(figsize=(9.5, 1.2 + len(OUTCOMES) * (0.55 + 0.3 * len(methods))),
-                 layout="constrained")  # fmt: skip
+    fig = Figure(
+        figsize=(9.5, 1.2 + len(OUTCOMES) * (0.55 + 0.3 * len(methods))), layout="constrained"
+    )
     axes = fig.subplots(len(OUTCOMES), 1, squeeze=False)[:, 0]
     img = None
     for ax, oc in zip(axes, OUTCOMES, strict=True):
@@ -80,16 +81,25 @@ def _sensitivity(s: SensitivityOut) -> Figure:
                     grid[i, s.inputs.index(v.variable)] = v.delta
             if o.note:
                 notes.append(f"{o.method}: {o.note}")
-        img = ax.imshow(np.ma.masked_invalid(grid), cmap="viridis", vmin=0.0, vmax=0.6,
-                        aspect="auto")  # fmt: skip
+        img = ax.imshow(
+            np.ma.masked_invalid(grid), cmap="viridis", vmin=0.0, vmax=0.6, aspect="auto"
+        )
         ax.set_facecolor("0.88")
         for (i, j), v in np.ndenumerate(grid):
             if np.isfinite(v):
-                ax.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize=6.5,
-                        color="white" if v < 0.35 else "black")  # fmt: skip
+                ax.text(
+                    j,
+                    i,
+                    f"{v:.2f}",
+                    ha="center",
+                    va="center",
+                    fontsize=6.5,
+                    color="white" if v < 0.35 else "black",
+                )
         ax.set_yticks(range(len(methods)), methods)
-        ax.set_xticks(range(len(s.inputs)), [] if oc != OUTCOMES[-1] else s.inputs,
-                      rotation=30, ha="right")  # fmt: skip
+        ax.set_xticks(
+            range(len(s.inputs)), [] if oc != OUTCOMES[-1] else s.inputs, rotation=30, ha="right"
+        )
         title = oc + (f"   (grey: {'; '.join(notes)})" if notes else "")
         ax.set_title(title[:160], loc="left")
     if img is not None:
@@ -109,9 +119,11 @@ def _convergence(engine: Engine, campaign_id: int) -> Figure:
         raise NoPlotData("fewer than 2 finished runs per method")
     fig = Figure(figsize=(9.5, 2.9), layout="constrained")
     axes = fig.subplots(1, len(QUANTITIES))
-    labels = {"injected_weight_mean_lb": "mean injected weight [lb]",
-              "loss_vs_optimum_mean_lb": "mean loss vs optimum [lb]",
-              "success_rate": "success rate"}  # fmt: skip
+    labels = {
+        "injected_weight_mean_lb": "mean injected weight [lb]",
+        "loss_vs_optimum_mean_lb": "mean loss vs optimum [lb]",
+        "success_rate": "success rate",
+    }
     for ax, q in zip(axes, QUANTITIES, strict=True):
         for s in series:
             if s.quantity != q:

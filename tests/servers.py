@@ -52,9 +52,17 @@ def server_env(**extra: str) -> dict[str, str]:
 class AscentServer:
     """`ascent serve` on a free port, on `db_url` (default: a SQLite file in `root`)."""
 
-    def __init__(self, root: Path, db_url: str | None = None, with_worker: bool = False,
-                 workers: int = 1, token: str | None = None, port: int | None = None,
-                 log_level: str = "warning", **env: str) -> None:  # fmt: skip
+    def __init__(
+        self,
+        root: Path,
+        db_url: str | None = None,
+        with_worker: bool = False,
+        workers: int = 1,
+        token: str | None = None,
+        port: int | None = None,
+        log_level: str = "warning",
+        **env: str,
+    ) -> None:
         self.root = Path(root)
         self.data_dir = self.root / "data"
         self.db_url = db_url or f"sqlite:///{self.data_dir / 'ascent.db'}"
@@ -77,9 +85,22 @@ class AscentServer:
 
     def start(self) -> "AscentServer":
         self.starts += 1
-        args = [sys.executable, "-m", "service.cli", "serve", "--host", "127.0.0.1",
-                "--port", str(self.port), "--db", self.db_url, "--data-dir", str(self.data_dir),
-                "--log-level", self.log_level]  # fmt: skip
+        args = [
+            sys.executable,
+            "-m",
+            "service.cli",
+            "serve",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(self.port),
+            "--db",
+            self.db_url,
+            "--data-dir",
+            str(self.data_dir),
+            "--log-level",
+            self.log_level,
+        ]
         if self.with_worker:
             args += ["--with-worker", "--workers", str(self.workers)]
         env = server_env(**self.env)
@@ -88,8 +109,9 @@ class AscentServer:
         self.data_dir.mkdir(parents=True, exist_ok=True)
         log = self.root / f"server-{self.port}-{self.starts}"
         with open(f"{log}.out", "w") as out, open(f"{log}.err", "w") as err:
-            self.proc = subprocess.Popen(args, cwd=REPO, env=env, stdout=out, stderr=err,
-                                         text=True, start_new_session=True)  # fmt: skip
+            self.proc = subprocess.Popen(
+                args, cwd=REPO, env=env, stdout=out, stderr=err, text=True, start_new_session=True
+            )
         self.wait_healthy()
         return self
 

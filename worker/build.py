@@ -15,11 +15,12 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass
 from multiprocessing import get_context
 
-from sim_core import codegen
+from sim_core.compiled import codegen
 
 
 def _table() -> None:
-    from sim_core import flight, optimize
+    from sim_core.methods import optimize
+    from sim_core.sim import flight
 
     m = flight.table_model()
     _ = m.chunk, m.meco_c, m.outputs
@@ -27,36 +28,37 @@ def _table() -> None:
 
 
 def _optimize() -> None:
-    from sim_core import optimize
+    from sim_core.methods import optimize
 
     _table()
     _ = optimize.problem().targeter
 
 
 def _pc() -> None:
-    from sim_core import flight, guidance_pc
+    from sim_core.methods import pc
+    from sim_core.sim import flight
 
     m = flight.pitch_model()
     _ = m.chunk, m.meco_c, m.outputs, m.step_c
-    guidance_pc.inner_loop()
+    pc.inner_loop()
 
 
 def _pc_optimal() -> None:
-    from sim_core import guidance_pc_optimal
+    from sim_core.methods import pc_optimal
 
     _pc()
-    guidance_pc_optimal.optimal_inner_loop()
+    pc_optimal.optimal_inner_loop()
 
 
 def _nn() -> None:
-    from sim_core import guidance_nn
+    from sim_core.methods.nn import guidance as guidance_nn
 
     _pc()
     guidance_nn._features()
 
 
 def _peg() -> None:
-    from sim_core import peg_cycle
+    from sim_core.methods.peg import cycle as peg_cycle
 
     _pc()
     peg_cycle._iterate()
@@ -118,8 +120,9 @@ def _build_one(name: str, method: str) -> Built:
         status = codegen.STATUS.get(name, "failed")
     except Exception:  # noqa: BLE001 (reported as a failed library; runs fall back to the VM)
         status = "failed"
-    return Built(name, "built" if status in ("built", "cached") else "failed",
-                 time.perf_counter() - t0)  # fmt: skip
+    return Built(
+        name, "built" if status in ("built", "cached") else "failed", time.perf_counter() - t0
+    )
 
 
 def build_all(progress: Progress | None = None, jobs: int = 2) -> list[Built]:
@@ -133,8 +136,9 @@ def build_all(progress: Progress | None = None, jobs: int = 2) -> list[Built]:
     # longest first (the NLP Hessians, then Jacobians): the parallel build ends soonest
     order = sorted(todo, key=lambda n: (not n.endswith("_hess_l"), not n.endswith("_jac_g")))
     done: list[Built] = []
-    pool = ProcessPoolExecutor(max_workers=max(1, jobs), mp_context=get_context("spawn"),
-                               max_tasks_per_child=1)  # fmt: skip
+    pool = ProcessPoolExecutor(
+        max_workers=max(1, jobs), mp_context=get_context("spawn"), max_tasks_per_child=1
+    )
     with pool:
         pending: set[Future[Built]] = {pool.submit(_build_one, n, todo[n]) for n in order}
         while pending:

@@ -16,7 +16,7 @@ from pydantic import (
 )
 
 import worker.faults  # noqa: F401  (registers the test-only methods when enabled)
-from sim_core.dispersions import Dispersions
+from sim_core.uncertainty.dispersions import Dispersions
 from worker.config import Settings
 from worker.methods import METHODS, MethodSettings
 from worker.requirements import Requirement, default_requirements
@@ -45,10 +45,11 @@ class CampaignDefinition(BaseModel):
     task_timeout_s: float = Field(600.0, gt=0.0, le=86_400.0)
     max_attempts: int = Field(3, ge=1, le=100)
     requirements: list[Requirement] = Field(
-        default_factory=default_requirements, max_length=100,
+        default_factory=default_requirements,
+        max_length=100,
         description="what the runs are judged by (worker.requirements); a definition stored "
         "without them gets the thesis' defaults",
-    )  # fmt: skip
+    )
 
     @field_validator("cases")
     @classmethod
@@ -75,8 +76,10 @@ class CampaignDefinition(BaseModel):
         for i, r in enumerate(v):
             for m in r.methods or []:
                 if m not in methods:
-                    raise ValueError(f"requirement {i}: method {m!r} is not one of the "
-                                     f"campaign's ({', '.join(methods)})")  # fmt: skip
+                    raise ValueError(
+                        f"requirement {i}: method {m!r} is not one of the "
+                        f"campaign's ({', '.join(methods)})"
+                    )
         return v
 
 
@@ -90,11 +93,11 @@ PRESETS: dict[str, dict[str, object]] = {
         "name": "thesis",
         "cases": THESIS_CASES,
         "methods": ["optimize", "pc", "pc-optimal", "openloop", "nn", "nn-thesis", "peg-delayed"],
-    },  # fmt: skip
+    },
     # the tails: the Table 5.1 variables at +-4 sigma, every corner (cases 0-127, bit i of the
     # case index: variable i high), then uniform draws inside the 4-sigma box (cases 128-255),
-    # each with a dispersed atmosphere (sim_core.dispersions, sampling="corners"); case k's
-    # draws depend on (seed, k) only. Fewer cases: the first corners only.
+    # each with a dispersed atmosphere (sim_core.uncertainty.dispersions, sampling="corners");
+    # case k's draws depend on (seed, k) only. Fewer cases: the first corners only.
     "stress": {
         "name": "stress",
         "cases": STRESS_CASES,

@@ -22,7 +22,7 @@ from sqlalchemy import event
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
-from sim_core.dispersions import DESCRIPTORS, VARIABLES
+from sim_core.uncertainty.dispersions import DESCRIPTORS, VARIABLES
 
 SQLITE_BUSY_TIMEOUT_MS = 60_000
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -198,8 +198,9 @@ class RunTallyDelta(Base):
 
     __tablename__ = "run_tally_deltas"
 
-    id: Mapped[int] = mapped_column(sa.BigInteger().with_variant(sa.Integer, "sqlite"),
-                                    primary_key=True)  # fmt: skip
+    id: Mapped[int] = mapped_column(
+        sa.BigInteger().with_variant(sa.Integer, "sqlite"), primary_key=True
+    )
     method: Mapped[str] = mapped_column(sa.String(64))
     status: Mapped[str] = mapped_column(sa.String(16))
     bucket: Mapped[int] = mapped_column(sa.Integer)

@@ -40,7 +40,7 @@ from typing import Any
 import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
-from sim_core.case import Case
+from sim_core.sim.case import Case
 from worker import queue
 from worker.campaign import CampaignDefinition
 from worker.db import SUMMARY_COLUMNS, Run, RunStatus
@@ -99,9 +99,14 @@ def sweep_orphan_files(engine: Engine, data_dir: Path, campaign_id: int) -> int:
     """Remove the files of a finished campaign that no result row points at: superseded
     attempts whose clean-up a crash interrupted, temporary files of killed writers."""
     with engine.begin() as conn:
-        keep = {p for (p,) in conn.execute(
-            sa.select(Run.mcap_path).where(Run.campaign_id == campaign_id,
-                                           Run.mcap_path.is_not(None)))}  # fmt: skip
+        keep = {
+            p
+            for (p,) in conn.execute(
+                sa.select(Run.mcap_path).where(
+                    Run.campaign_id == campaign_id, Run.mcap_path.is_not(None)
+                )
+            )
+        }
     run_dir = Path(data_dir) / mcap_relpath(campaign_id, 0, "x", 0).rsplit("/", 1)[0]
     if not run_dir.is_dir():
         return 0
@@ -116,8 +121,9 @@ def sweep_orphan_files(engine: Engine, data_dir: Path, campaign_id: int) -> int:
 
 
 # --- the task, in a pool child or on a Dask worker ---------------------------------------------
-def execute_run(method: str, case_json: dict[str, Any], settings_json: dict[str, Any],
-                metadata: dict[str, str]) -> dict[str, Any]:  # fmt: skip
+def execute_run(
+    method: str, case_json: dict[str, Any], settings_json: dict[str, Any], metadata: dict[str, str]
+) -> dict[str, Any]:
     """Fly one run (in a pool child or on a Dask worker): its summary, wall time, details and
     MCAP bytes."""
     from worker.trajectory_log import write_mcap_bytes
@@ -182,10 +188,16 @@ class Worker:
     `executor`: "local" (a process pool of `workers` processes) or "dask://HOST:PORT" (that
     scheduler's cluster; `workers` then caps the runs in flight, default its threads)."""
 
-    def __init__(self, engine: Engine, data_dir: Path, workers: int | None = None,
-                 lease_s: float = 60.0, poll_s: float = 0.5,
-                 log: Callable[[str], None] | None = None,
-                 executor: str = "local") -> None:  # fmt: skip
+    def __init__(
+        self,
+        engine: Engine,
+        data_dir: Path,
+        workers: int | None = None,
+        lease_s: float = 60.0,
+        poll_s: float = 0.5,
+        log: Callable[[str], None] | None = None,
+        executor: str = "local",
+    ) -> None:
         self.engine = engine
         self.data_dir = Path(data_dir)
         self.executor: Executor = make_executor(executor, workers)
@@ -238,8 +250,12 @@ class Worker:
             self._definitions[campaign_id] = load_definition(self.engine, campaign_id)
         return self._definitions[campaign_id]
 
-    def run(self, campaign_id: int | None = None, once: bool = True,
-            on_progress: ProgressFn | None = None) -> WorkerStats:  # fmt: skip
+    def run(
+        self,
+        campaign_id: int | None = None,
+        once: bool = True,
+        on_progress: ProgressFn | None = None,
+    ) -> WorkerStats:
         """Process queued runs (of `campaign_id`, or of any campaign) until stopped; with
         `once`, return when no run is queued or running any more (and every campaign's cases
         exist)."""
@@ -260,8 +276,9 @@ class Worker:
                     next_prepare = now + self.poll_s
                 cap = (1 if self._isolate > 0 else self.executor.slots) - len(self._inflight)
                 if cap > 0:
-                    for c in queue.claim_runs(self.engine, self.owner, cap, self.lease_s,
-                                              campaign_id):  # fmt: skip
+                    for c in queue.claim_runs(
+                        self.engine, self.owner, cap, self.lease_s, campaign_id
+                    ):
                         self._submit(c)
                 if not self._inflight:
                     if preparing:
@@ -328,8 +345,11 @@ class Worker:
         key = (c.campaign_id, c.case_index)
         if key not in self._cases:
             self._cases[key] = queue.case_json(self.engine, c.campaign_id, c.case_index)
-        meta = {"campaign_id": str(c.campaign_id), "case_index": str(c.case_index),
-                "attempt": str(c.attempt)}  # fmt: skip
+        meta = {
+            "campaign_id": str(c.campaign_id),
+            "case_index": str(c.case_index),
+            "attempt": str(c.attempt),
+        }
         args = (execute_run, c.method, self._cases[key], d.settings.model_dump(mode="json"), meta)
         run_key = f"run-{c.run_id}-attempt-{c.attempt}"
         try:
@@ -362,9 +382,14 @@ class Worker:
                     self.stats.failed += 1
                 return
             d = self._definition(c.campaign_id)
-            status = queue.retry_or_fail(self.engine, c, self.owner,
-                                         f"{type(exc).__name__}: {exc}", d.max_attempts,
-                                         died=kind == LOST)  # fmt: skip
+            status = queue.retry_or_fail(
+                self.engine,
+                c,
+                self.owner,
+                f"{type(exc).__name__}: {exc}",
+                d.max_attempts,
+                died=kind == LOST,
+            )
             if status == RunStatus.FAILED.value:
                 self.stats.failed += 1
             return
@@ -379,8 +404,11 @@ class Worker:
         path = self.data_dir / rel
         write_atomic(path, out["mcap"])
         fault_point("after_mcap")
-        values = dict(out["summary"]) | {"wall_time_s": out["wall_time_s"], "mcap_path": rel,
-                                         "details": out["details"]}  # fmt: skip
+        values = dict(out["summary"]) | {
+            "wall_time_s": out["wall_time_s"],
+            "mcap_path": rel,
+            "details": out["details"],
+        }
         fault_point("before_commit")
         if queue.finish_done(self.engine, c, self.owner, values):
             fault_point("after_commit")
@@ -391,8 +419,10 @@ class Worker:
         else:
             path.unlink(missing_ok=True)
             self.stats.refused += 1
-            self._log(f"stale result refused: run {c.run_id} (case {c.case_index}, "
-                      f"{c.method}) attempt {c.attempt} is no longer current")  # fmt: skip
+            self._log(
+                f"stale result refused: run {c.run_id} (case {c.case_index}, "
+                f"{c.method}) attempt {c.attempt} is no longer current"
+            )
 
     def _handle_break(self, timed_out: set[Future[dict[str, Any]]] | None) -> None:
         """The pool broke (a child died, or we killed it for a timeout): rebuild, re-queue."""
@@ -409,29 +439,44 @@ class Worker:
             elif timed_out is not None:
                 queue.release(self.engine, c, self.owner)  # a bystander of the timeout kill
             else:
-                status = queue.retry_or_fail(self.engine, c, self.owner,
-                                             "a pool process died (BrokenProcessPool)",
-                                             d.max_attempts, died=True)  # fmt: skip
+                status = queue.retry_or_fail(
+                    self.engine,
+                    c,
+                    self.owner,
+                    "a pool process died (BrokenProcessPool)",
+                    d.max_attempts,
+                    died=True,
+                )
                 suspects += 1
                 if status == RunStatus.FAILED.value:
                     self.stats.failed += 1
         if timed_out is None:
-            self._log(f"pool process died with {len(items)} run(s) in flight: re-queued; "
-                      "pool rebuilt")  # fmt: skip
+            self._log(
+                f"pool process died with {len(items)} run(s) in flight: re-queued; pool rebuilt"
+            )
         if suspects > 1:
             self._isolate = max(self._isolate, suspects)
 
     def _mark_timeout(self, item: InFlight) -> None:
-        reason = (f"timeout: still running after {item.timeout_s:g} s (task_timeout_s); "
-                  f"its task was stopped ({self.executor.name} executor)")  # fmt: skip
-        queue.finish_failed(self.engine, item.claim, self.owner, reason, RunStatus.TIMEOUT,
-                            wall_time_s=time.monotonic() - item.started)  # fmt: skip
+        reason = (
+            f"timeout: still running after {item.timeout_s:g} s (task_timeout_s); "
+            f"its task was stopped ({self.executor.name} executor)"
+        )
+        queue.finish_failed(
+            self.engine,
+            item.claim,
+            self.owner,
+            reason,
+            RunStatus.TIMEOUT,
+            wall_time_s=time.monotonic() - item.started,
+        )
         self.stats.timeouts += 1
 
     def _check_timeouts(self) -> None:
         now = time.monotonic()
-        late = {f for f, i in self._inflight.items()
-                if now - i.started > i.timeout_s and not f.done()}  # fmt: skip
+        late = {
+            f for f, i in self._inflight.items() if now - i.started > i.timeout_s and not f.done()
+        }
         if not late:
             return
         ids = sorted(self._inflight[f].claim.run_id for f in late)

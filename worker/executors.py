@@ -72,12 +72,14 @@ def warm_up() -> None:
     to the real runs to report). Called in the fork server and on each Dask worker."""
     if os.environ.get("ASCENT_NO_WARMUP") == "1":
         return
-    from sim_core import constants as C
-    from sim_core.case import Case
+    from sim_core.models import constants as C
+    from sim_core.sim.case import Case
     from worker.engine import execute_run
 
-    settings = {"alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),
-                "meco_velocity_fps": C.MECO_VELOCITY_NOMINAL_FPS}  # fmt: skip
+    settings = {
+        "alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),
+        "meco_velocity_fps": C.MECO_VELOCITY_NOMINAL_FPS,
+    }
     with contextlib.suppress(Exception):
         execute_run("openloop", Case().model_dump(mode="json"), settings, {})
 

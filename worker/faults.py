@@ -15,8 +15,8 @@
 import os
 import time
 
-from sim_core.case import Case
-from sim_core.results import FlightResult
+from sim_core.sim.case import Case
+from sim_core.sim.results import FlightResult
 from worker.methods import METHODS, MethodSettings, run_openloop
 
 FAULT_STEPS = ("after_solve", "after_mcap", "before_commit", "after_commit")

@@ -26,8 +26,9 @@ class Heartbeat:
     """The row of worker `owner`: `start()` inserts it and starts the thread, `status(text)`
     stores a new status, `stop()` ends the thread and deletes the row."""
 
-    def __init__(self, engine: Engine, owner: str,
-                 log: Callable[[str], None] | None = None) -> None:  # fmt: skip
+    def __init__(
+        self, engine: Engine, owner: str, log: Callable[[str], None] | None = None
+    ) -> None:
         self.engine, self.owner = engine, owner
         self._log = log
         self._stopped = threading.Event()
@@ -37,12 +38,17 @@ class Heartbeat:
     def start(self) -> None:
         now = utcnow()
         with self.engine.begin() as conn:
-            conn.execute(sa.delete(WorkerRow).where(
-                WorkerRow.heartbeat_at < now - timedelta(seconds=FORGET_S)))  # fmt: skip
+            conn.execute(
+                sa.delete(WorkerRow).where(
+                    WorkerRow.heartbeat_at < now - timedelta(seconds=FORGET_S)
+                )
+            )
             conn.execute(sa.delete(WorkerRow).where(WorkerRow.id == self.owner))
-            conn.execute(sa.insert(WorkerRow).values(id=self.owner, started_at=now,
-                                                     heartbeat_at=now, status=self.text,
-                                                     status_at=now))  # fmt: skip
+            conn.execute(
+                sa.insert(WorkerRow).values(
+                    id=self.owner, started_at=now, heartbeat_at=now, status=self.text, status_at=now
+                )
+            )
         self._thread = threading.Thread(target=self._beat, name="ascent-heartbeat", daemon=True)
         self._thread.start()
 
@@ -50,15 +56,21 @@ class Heartbeat:
         self.text = text[:500]
         now = utcnow()
         with self.engine.begin() as conn:
-            conn.execute(sa.update(WorkerRow).where(WorkerRow.id == self.owner)
-                         .values(status=self.text, status_at=now, heartbeat_at=now))  # fmt: skip
+            conn.execute(
+                sa.update(WorkerRow)
+                .where(WorkerRow.id == self.owner)
+                .values(status=self.text, status_at=now, heartbeat_at=now)
+            )
 
     def _beat(self) -> None:
         while not self._stopped.wait(HEARTBEAT_S):
             try:
                 with self.engine.begin() as conn:
-                    conn.execute(sa.update(WorkerRow).where(WorkerRow.id == self.owner)
-                                 .values(heartbeat_at=utcnow()))  # fmt: skip
+                    conn.execute(
+                        sa.update(WorkerRow)
+                        .where(WorkerRow.id == self.owner)
+                        .values(heartbeat_at=utcnow())
+                    )
             except sa.exc.SQLAlchemyError as exc:  # the database away: try again next beat
                 if self._log:
                     self._log(f"heartbeat not stored: {type(exc).__name__}")
@@ -85,8 +97,9 @@ def workers(engine: Engine, stale_s: float, now: datetime | None = None) -> list
     with engine.begin() as conn:
         rows = conn.execute(
             sa.select(WorkerRow.id, WorkerRow.heartbeat_at, WorkerRow.status)
-            .order_by(WorkerRow.heartbeat_at.desc()).limit(100)
-        ).all()  # fmt: skip
+            .order_by(WorkerRow.heartbeat_at.desc())
+            .limit(100)
+        ).all()
     out = []
     for r in rows:
         age = max(0.0, (now - r.heartbeat_at).total_seconds())

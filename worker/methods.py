@@ -11,10 +11,10 @@ from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from sim_core import constants as C
-from sim_core.case import Case
-from sim_core.openloop import fly_openloop
-from sim_core.results import FlightResult
+from sim_core.methods.openloop import fly_openloop
+from sim_core.models import constants as C
+from sim_core.sim.case import Case
+from sim_core.sim.results import FlightResult
 
 
 class MethodSettings(BaseModel):
@@ -37,10 +37,12 @@ class MethodSettings(BaseModel):
         "file of `ascent nn train`; default: the shipped default",
     )
     peg_delay_dynamic_pressure_psf: float = Field(
-        25.0, gt=0.0, le=1000.0,
+        25.0,
+        gt=0.0,
+        le=1000.0,
         description="peg-delayed: the alpha table is flown until the dynamic pressure falls "
         "below this, then PEG",
-    )  # fmt: skip
+    )
 
 
 class RunFailed(Exception):
@@ -54,7 +56,7 @@ class RunFailed(Exception):
 def run_openloop(case: Case, s: MethodSettings) -> FlightResult:
     """The alpha table flown open loop (default: the nominal optimum of `optimize`)."""
     if s.alpha_table_deg is None or s.meco_velocity_fps is None:
-        from sim_core.optimize import nominal_optimum
+        from sim_core.methods.optimize import nominal_optimum
 
         nom = nominal_optimum().controls
         table = s.alpha_table_deg or nom.alpha_table_deg
@@ -66,7 +68,7 @@ def run_openloop(case: Case, s: MethodSettings) -> FlightResult:
 
 def run_optimize(case: Case, s: MethodSettings) -> FlightResult:
     """The case's own optimum (thesis 4.1); RunFailed if it does not converge."""
-    from sim_core.optimize import optimize_case
+    from sim_core.methods.optimize import optimize_case
 
     t0 = time.perf_counter()
     opt = optimize_case(case, dt_s=s.optimize_step_s, check_step_s=s.step_s)
@@ -86,7 +88,7 @@ def run_optimize(case: Case, s: MethodSettings) -> FlightResult:
 
 def run_pc(case: Case, s: MethodSettings) -> FlightResult:
     """Predictor-corrector guidance (thesis 4.2); RunFailed if the guidance fails."""
-    from sim_core.guidance_pc import GuidanceFailed, fly_pc
+    from sim_core.methods.pc import GuidanceFailed, fly_pc
 
     try:
         return fly_pc(case, s.step_s)
@@ -96,8 +98,8 @@ def run_pc(case: Case, s: MethodSettings) -> FlightResult:
 
 def run_pc_optimal(case: Case, s: MethodSettings) -> FlightResult:
     """Predictor-corrector whose inner loop maximizes injected weight; RunFailed on failure."""
-    from sim_core.guidance_pc import GuidanceFailed
-    from sim_core.guidance_pc_optimal import fly_pc_optimal
+    from sim_core.methods.pc import GuidanceFailed
+    from sim_core.methods.pc_optimal import fly_pc_optimal
 
     try:
         return fly_pc_optimal(case, s.step_s)
@@ -106,7 +108,7 @@ def run_pc_optimal(case: Case, s: MethodSettings) -> FlightResult:
 
 
 def _nn(case: Case, s: MethodSettings, thesis: bool) -> FlightResult:
-    from sim_core.guidance_nn import (
+    from sim_core.methods.nn.guidance import (
         THESIS,
         GuidanceFailed,
         NNOptions,
@@ -114,7 +116,7 @@ def _nn(case: Case, s: MethodSettings, thesis: bool) -> FlightResult:
         fly_nn,
         model_path,
     )
-    from sim_core.nn_model import ModelError
+    from sim_core.methods.nn.model import ModelError
 
     path = str(model_path(s.nn_model_path))
     try:
@@ -141,7 +143,7 @@ def run_nn_thesis(case: Case, s: MethodSettings) -> FlightResult:
 
 
 def _peg(case: Case, s: MethodSettings, delayed: bool) -> FlightResult:
-    from sim_core.guidance_peg import GuidanceFailed, PegOptions, fly_peg
+    from sim_core.methods.peg.guidance import GuidanceFailed, PegOptions, fly_peg
 
     options = PegOptions(
         delayed=delayed, delay_dynamic_pressure_psf=s.peg_delay_dynamic_pressure_psf

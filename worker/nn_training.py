@@ -7,10 +7,10 @@
    runs them on `workers` processes like any campaign, so they can be spread, resumed and
    inspected the same way.
 2. The converged runs' MCAP logs (`/state`, `/aero`) are read back into trajectories
-   (`sim_core.nn_training_set.Trajectory`) and sampled into the three training sets;
+   (`sim_core.methods.nn.training_set.Trajectory`) and sampled into the three training sets;
    failed cases are left out (thesis: the 100 that converged of 125 attempts).
-3. `sim_core.nn_model.train_model` trains the three networks (Levenberg-Marquardt, validation
-   on held-out cases); the model is returned with its provenance.
+3. `sim_core.methods.nn.model.train_model` trains the three networks (Levenberg-Marquardt,
+   validation on held-out cases); the model is returned with its provenance.
 """
 
 import time
@@ -21,10 +21,10 @@ from typing import Any
 import numpy as np
 import sqlalchemy as sa
 
-from sim_core import constants as C
-from sim_core.dispersions import Dispersions, Distribution
-from sim_core.nn_model import EPOCHS, NNModel, train_model
-from sim_core.nn_training_set import Trajectory, build_sets
+from sim_core.methods.nn.model import EPOCHS, NNModel, train_model
+from sim_core.methods.nn.training_set import Trajectory, build_sets
+from sim_core.models import constants as C
+from sim_core.uncertainty.dispersions import Dispersions, Distribution
 from worker.campaign import CampaignDefinition
 from worker.db import Run, make_engine, upgrade_schema
 from worker.engine import Worker, create_campaign

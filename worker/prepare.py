@@ -24,7 +24,12 @@ import sqlalchemy as sa
 from pydantic import ValidationError
 from sqlalchemy.engine import Engine
 
-from sim_core.dispersions import SURVEY_LEVELS_SIGMA, SampledCase, sample_case, survey_cases
+from sim_core.uncertainty.dispersions import (
+    SURVEY_LEVELS_SIGMA,
+    SampledCase,
+    sample_case,
+    survey_cases,
+)
 from worker.campaign import CampaignDefinition, definition_error
 from worker.db import DRAW_COLUMNS, Campaign, CampaignStatus, CaseRow, Run, RunStatus, utcnow
 from worker.faults import fault_point
@@ -38,8 +43,9 @@ def n_cases_of(d: CampaignDefinition) -> int:
     return len(SURVEY_LEVELS_SIGMA) ** 3 if d.kind == "survey" else d.cases
 
 
-def sampled_cases(d: CampaignDefinition, start: int = 0, stop: int | None = None
-                  ) -> list[SampledCase]:  # fmt: skip
+def sampled_cases(
+    d: CampaignDefinition, start: int = 0, stop: int | None = None
+) -> list[SampledCase]:
     """Cases start..stop-1 of the campaign: the survey's, or draws from (seed, index)."""
     n = n_cases_of(d)
     stop = n if stop is None else min(stop, n)
@@ -62,26 +68,33 @@ class KeyedCampaign:
     body_sha256: str | None
 
 
-def campaign_for_key(engine: Engine, idempotency_key: str,
-                     ttl_s: float | None = None) -> KeyedCampaign | None:  # fmt: skip
+def campaign_for_key(
+    engine: Engine, idempotency_key: str, ttl_s: float | None = None
+) -> KeyedCampaign | None:
     """The campaign a submit with this key created, or None. With `ttl_s`, a key older than
     that is forgotten here (cleared on its campaign, so it can be used again)."""
     with engine.begin() as conn:
         row = conn.execute(
-            sa.select(Campaign.id, Campaign.status, Campaign.body_sha256, Campaign.created_at)
-            .where(Campaign.idempotency_key == idempotency_key)
-        ).first()  # fmt: skip
+            sa.select(
+                Campaign.id, Campaign.status, Campaign.body_sha256, Campaign.created_at
+            ).where(Campaign.idempotency_key == idempotency_key)
+        ).first()
         if row is None:
             return None
         if ttl_s is not None and row.created_at < utcnow() - timedelta(seconds=ttl_s):
-            conn.execute(sa.update(Campaign).where(Campaign.id == row.id)
-                         .values(idempotency_key=None))  # fmt: skip
+            conn.execute(
+                sa.update(Campaign).where(Campaign.id == row.id).values(idempotency_key=None)
+            )
             return None
     return KeyedCampaign(int(row.id), row.status, row.body_sha256)
 
 
-def enqueue_campaign(engine: Engine, d: CampaignDefinition, idempotency_key: str | None = None,
-                     ttl_s: float | None = None) -> tuple[KeyedCampaign, bool]:  # fmt: skip
+def enqueue_campaign(
+    engine: Engine,
+    d: CampaignDefinition,
+    idempotency_key: str | None = None,
+    ttl_s: float | None = None,
+) -> tuple[KeyedCampaign, bool]:
     """Store a queued campaign without its cases (a worker samples them: `prepare_step`).
     Returns (the campaign, created); with a key already used, the key's campaign and False
     (the caller compares `body_sha256` with the new body's)."""
@@ -94,13 +107,22 @@ def enqueue_campaign(engine: Engine, d: CampaignDefinition, idempotency_key: str
     try:
         with engine.begin() as conn:
             cid = conn.execute(
-                sa.insert(Campaign).values(
-                    name=d.name, kind=d.kind, seed=d.seed, n_cases=n_cases_of(d),
-                    definition=d.model_dump(mode="json"), status=CampaignStatus.QUEUED.value,
-                    idempotency_key=idempotency_key, body_sha256=digest, cases_ready=0,
-                    created_at=now, updated_at=now,
-                ).returning(Campaign.id)
-            ).scalar_one()  # fmt: skip
+                sa.insert(Campaign)
+                .values(
+                    name=d.name,
+                    kind=d.kind,
+                    seed=d.seed,
+                    n_cases=n_cases_of(d),
+                    definition=d.model_dump(mode="json"),
+                    status=CampaignStatus.QUEUED.value,
+                    idempotency_key=idempotency_key,
+                    body_sha256=digest,
+                    cases_ready=0,
+                    created_at=now,
+                    updated_at=now,
+                )
+                .returning(Campaign.id)
+            ).scalar_one()
     except sa.exc.IntegrityError:
         if idempotency_key is None:
             raise
@@ -108,8 +130,9 @@ def enqueue_campaign(engine: Engine, d: CampaignDefinition, idempotency_key: str
     return KeyedCampaign(int(cid), CampaignStatus.QUEUED.value, digest), True
 
 
-def create_campaign(engine: Engine, d: CampaignDefinition,
-                    idempotency_key: str | None = None) -> int:  # fmt: skip
+def create_campaign(
+    engine: Engine, d: CampaignDefinition, idempotency_key: str | None = None
+) -> int:
     """Store a campaign and prepare it here (cases and runs exist on return); its id. With an
     idempotency key already used, the existing campaign's id."""
     found, _ = enqueue_campaign(engine, d, idempotency_key)
@@ -125,13 +148,15 @@ def resolve_settings(d: CampaignDefinition) -> CampaignDefinition:
     s = d.settings
     if "openloop" not in d.methods or (s.alpha_table_deg and s.meco_velocity_fps):
         return d
-    from sim_core.optimize import nominal_optimum
+    from sim_core.methods.optimize import nominal_optimum
 
     nom = nominal_optimum().controls  # the same call as run_openloop's default
-    settings = s.model_copy(update={
-        "alpha_table_deg": s.alpha_table_deg or tuple(nom.alpha_table_deg),
-        "meco_velocity_fps": s.meco_velocity_fps or float(nom.meco_velocity_fps),
-    })  # fmt: skip
+    settings = s.model_copy(
+        update={
+            "alpha_table_deg": s.alpha_table_deg or tuple(nom.alpha_table_deg),
+            "meco_velocity_fps": s.meco_velocity_fps or float(nom.meco_velocity_fps),
+        }
+    )
     return d.model_copy(update={"settings": settings})
 
 
@@ -152,9 +177,11 @@ def _case_row(cid: int, sc: SampledCase) -> dict[str, Any]:
 
 def unprepared_campaigns(engine: Engine, campaign_id: int | None = None) -> list[int]:
     """Ids of active campaigns whose cases are not all sampled yet, oldest first."""
-    q = (sa.select(Campaign.id)
-         .where(Campaign.status.in_(ACTIVE_CAMPAIGNS), Campaign.prepared_at.is_(None))
-         .order_by(Campaign.id))  # fmt: skip
+    q = (
+        sa.select(Campaign.id)
+        .where(Campaign.status.in_(ACTIVE_CAMPAIGNS), Campaign.prepared_at.is_(None))
+        .order_by(Campaign.id)
+    )
     if campaign_id is not None:
         q = q.where(Campaign.id == campaign_id)
     with engine.begin() as conn:
@@ -166,9 +193,10 @@ def _fail(engine: Engine, cid: int, reason: str) -> None:
         conn.execute(
             sa.update(Campaign)
             .where(Campaign.id == cid, Campaign.status.in_(ACTIVE_CAMPAIGNS))
-            .values(status=CampaignStatus.FAILED.value, status_reason=reason[:4000],
-                    updated_at=utcnow())
-        )  # fmt: skip
+            .values(
+                status=CampaignStatus.FAILED.value, status_reason=reason[:4000], updated_at=utcnow()
+            )
+        )
 
 
 def prepare_step(engine: Engine, cid: int, chunk: int = CHUNK_CASES) -> str | None:
@@ -176,17 +204,25 @@ def prepare_step(engine: Engine, cid: int, chunk: int = CHUNK_CASES) -> str | No
     of cases. Returns what it did (a status text), None when there is nothing (left) to do."""
     with engine.begin() as conn:
         row = conn.execute(
-            sa.select(Campaign.status, Campaign.prepared_at, Campaign.cases_ready,
-                      Campaign.n_cases, Campaign.definition).where(Campaign.id == cid)
-        ).first()  # fmt: skip
+            sa.select(
+                Campaign.status,
+                Campaign.prepared_at,
+                Campaign.cases_ready,
+                Campaign.n_cases,
+                Campaign.definition,
+            ).where(Campaign.id == cid)
+        ).first()
     if row is None or row.status not in ACTIVE_CAMPAIGNS or row.prepared_at is not None:
         return None
     d = CampaignDefinition.model_validate(row.definition)
     resolved = resolve_settings(d)
     if resolved is not d:  # the nominal optimum (slow once, then cached): stored first
         with engine.begin() as conn:
-            conn.execute(sa.update(Campaign).where(Campaign.id == cid)
-                         .values(definition=resolved.model_dump(mode="json")))  # fmt: skip
+            conn.execute(
+                sa.update(Campaign)
+                .where(Campaign.id == cid)
+                .values(definition=resolved.model_dump(mode="json"))
+            )
         return f"campaign {cid}: open-loop settings from the nominal optimum"
     start, n = int(row.cases_ready), int(row.n_cases)
     try:
@@ -202,20 +238,36 @@ def prepare_step(engine: Engine, cid: int, chunk: int = CHUNK_CASES) -> str | No
     fault_point("before_cases_commit")
     with engine.begin() as conn:
         current = conn.execute(  # locks the row on PostgreSQL; SQLite: BEGIN IMMEDIATE
-            sa.select(Campaign.cases_ready, Campaign.status).where(Campaign.id == cid)
+            sa.select(Campaign.cases_ready, Campaign.status)
+            .where(Campaign.id == cid)
             .with_for_update()
-        ).one()  # fmt: skip
+        ).one()
         if current.cases_ready != start or current.status not in ACTIVE_CAMPAIGNS:
             return f"campaign {cid}: chunk at case {start} already stored by another worker"
         if cases:
             conn.execute(sa.insert(CaseRow), [_case_row(cid, sc) for sc in cases])
-            conn.execute(sa.insert(Run), [
-                {"campaign_id": cid, "case_index": sc.index, "method": m,
-                 "status": RunStatus.QUEUED.value, "attempt": 0, "deaths": 0, "errors": 0}
-                for sc in cases for m in d.methods])  # fmt: skip
+            conn.execute(
+                sa.insert(Run),
+                [
+                    {
+                        "campaign_id": cid,
+                        "case_index": sc.index,
+                        "method": m,
+                        "status": RunStatus.QUEUED.value,
+                        "attempt": 0,
+                        "deaths": 0,
+                        "errors": 0,
+                    }
+                    for sc in cases
+                    for m in d.methods
+                ],
+            )
         done = stop >= n
-        conn.execute(sa.update(Campaign).where(Campaign.id == cid).values(
-            cases_ready=stop, updated_at=now, prepared_at=now if done else None))  # fmt: skip
+        conn.execute(
+            sa.update(Campaign)
+            .where(Campaign.id == cid)
+            .values(cases_ready=stop, updated_at=now, prepared_at=now if done else None)
+        )
     fault_point("after_cases_chunk")
     return f"sampling campaign {cid}: {stop} of {n} cases"
 
@@ -235,8 +287,9 @@ class ExtendRefused(ValueError):
         self.field = field
 
 
-def extend_campaign(engine: Engine, campaign_id: int, more_cases: int, max_cases: int,
-                    sample: bool = True) -> int:  # fmt: skip
+def extend_campaign(
+    engine: Engine, campaign_id: int, more_cases: int, max_cases: int, sample: bool = True
+) -> int:
     """Add cases k = n .. n + more_cases - 1 to a stored campaign and queue their runs; returns
     the new number of cases. Random draws depend only on (seed, k), so the extended campaign's
     cases are those of a campaign created that large from the start. The campaign goes back to
@@ -252,28 +305,43 @@ def extend_campaign(engine: Engine, campaign_id: int, more_cases: int, max_cases
     with engine.begin() as conn:
         row = conn.execute(
             sa.select(Campaign.status, Campaign.n_cases, Campaign.definition)
-            .where(Campaign.id == campaign_id).with_for_update()
-        ).one()  # fmt: skip
+            .where(Campaign.id == campaign_id)
+            .with_for_update()
+        ).one()
         d = CampaignDefinition.model_validate(row.definition)
         if d.kind == "survey":
-            raise ExtendRefused("cases", f"campaign {campaign_id} is a survey: its 27 cases are "
-                                "the whole design; nothing to extend")  # fmt: skip
+            raise ExtendRefused(
+                "cases",
+                f"campaign {campaign_id} is a survey: its 27 cases are "
+                "the whole design; nothing to extend",
+            )
         if d.dispersions.sampling == "lhs":
             raise ExtendRefused("cases", LHS_EXTEND_REFUSED.format(id=campaign_id))
         if row.status in (CampaignStatus.CANCELLED.value, CampaignStatus.FAILED.value):
             raise ExtendRefused("cases", f"campaign {campaign_id} is {row.status}")
         n, total = int(row.n_cases), int(row.n_cases) + more_cases
         if total > max_cases:
-            raise ExtendRefused("cases", f"{n} + {more_cases} cases: at most {max_cases} per "
-                                "campaign (ASCENT_MAX_CASES)")  # fmt: skip
+            raise ExtendRefused(
+                "cases",
+                f"{n} + {more_cases} cases: at most {max_cases} per campaign (ASCENT_MAX_CASES)",
+            )
         new = d.model_copy(update={"cases": total})
-        status = (CampaignStatus.RUNNING.value if row.status == CampaignStatus.RUNNING.value
-                  else CampaignStatus.QUEUED.value)  # fmt: skip
+        status = (
+            CampaignStatus.RUNNING.value
+            if row.status == CampaignStatus.RUNNING.value
+            else CampaignStatus.QUEUED.value
+        )
         conn.execute(
-            sa.update(Campaign).where(Campaign.id == campaign_id)
-            .values(n_cases=total, definition=new.model_dump(mode="json"), status=status,
-                    prepared_at=None, updated_at=utcnow())
-        )  # fmt: skip
+            sa.update(Campaign)
+            .where(Campaign.id == campaign_id)
+            .values(
+                n_cases=total,
+                definition=new.model_dump(mode="json"),
+                status=status,
+                prepared_at=None,
+                updated_at=utcnow(),
+            )
+        )
     if sample:
         while prepare_step(engine, campaign_id) is not None:
             pass

@@ -18,8 +18,9 @@ def method_counts(engine: Engine, campaign_id: int) -> dict[str, dict[str, int]]
     with engine.begin() as conn:
         rows = conn.execute(
             sa.select(Run.method, Run.status, sa.func.count())
-            .where(Run.campaign_id == campaign_id).group_by(Run.method, Run.status)
-        ).all()  # fmt: skip
+            .where(Run.campaign_id == campaign_id)
+            .group_by(Run.method, Run.status)
+        ).all()
     for method, status, n in rows:
         out.setdefault(method, {})[status] = int(n)
     return out

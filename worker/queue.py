@@ -80,8 +80,9 @@ def _lease_until(lease_s: float) -> datetime:
     return utcnow() + timedelta(seconds=lease_s)
 
 
-def claim_runs(engine: Engine, owner: str, limit: int, lease_s: float,
-               campaign_id: int | None = None) -> list[Claim]:  # fmt: skip
+def claim_runs(
+    engine: Engine, owner: str, limit: int, lease_s: float, campaign_id: int | None = None
+) -> list[Claim]:
     """Claim up to `limit` queued runs (suspects first: runs whose worker died) for `owner`."""
     if limit <= 0:
         return []
@@ -96,7 +97,7 @@ def claim_runs(engine: Engine, owner: str, limit: int, lease_s: float,
                 Run.attempt,
                 Run.deaths,
                 Run.errors,
-            )  # fmt: skip
+            )
             .join(Campaign, Campaign.id == Run.campaign_id)
             .where(
                 Run.status == RunStatus.QUEUED.value,
@@ -116,7 +117,7 @@ def claim_runs(engine: Engine, owner: str, limit: int, lease_s: float,
                 sa.update(Run)
                 .where(
                     Run.id == r.id, Run.status == RunStatus.QUEUED.value, Run.attempt == r.attempt
-                )  # fmt: skip
+                )
                 .values(
                     status=RunStatus.RUNNING.value,
                     attempt=r.attempt + 1,
@@ -124,11 +125,20 @@ def claim_runs(engine: Engine, owner: str, limit: int, lease_s: float,
                     lease_expires_at=_lease_until(lease_s),
                     started_at=now,
                     finished_at=None,
-                )  # fmt: skip
+                )
             )
             if res.rowcount == 1:
-                claims.append(Claim(r.id, r.campaign_id, r.case_index, r.method,
-                                    r.attempt + 1, r.deaths, r.errors))  # fmt: skip
+                claims.append(
+                    Claim(
+                        r.id,
+                        r.campaign_id,
+                        r.case_index,
+                        r.method,
+                        r.attempt + 1,
+                        r.deaths,
+                        r.errors,
+                    )
+                )
         started = {c.campaign_id for c in claims}
         if started:
             conn.execute(
@@ -179,14 +189,19 @@ def finish_done(engine: Engine, c: Claim, owner: str, values: dict[str, Any]) ->
                 lease_expires_at=None,
                 failure_reason=None,
                 **values,
-            )  # fmt: skip
+            )
         )
         return res.rowcount == 1
 
 
-def finish_failed(engine: Engine, c: Claim, owner: str, reason: str,
-                  status: RunStatus = RunStatus.FAILED, wall_time_s: float | None = None
-                  ) -> bool:  # fmt: skip
+def finish_failed(
+    engine: Engine,
+    c: Claim,
+    owner: str,
+    reason: str,
+    status: RunStatus = RunStatus.FAILED,
+    wall_time_s: float | None = None,
+) -> bool:
     """A final failure (failed or timeout) with its reason; False if `c` is stale."""
     with engine.begin() as conn:
         res = conn.execute(
@@ -199,13 +214,14 @@ def finish_failed(engine: Engine, c: Claim, owner: str, reason: str,
                 lease_expires_at=None,
                 failure_reason=reason[:4000],
                 wall_time_s=wall_time_s,
-            )  # fmt: skip
+            )
         )
         return res.rowcount == 1
 
 
-def retry_or_fail(engine: Engine, c: Claim, owner: str, reason: str, max_attempts: int,
-                  died: bool) -> str | None:  # fmt: skip
+def retry_or_fail(
+    engine: Engine, c: Claim, owner: str, reason: str, max_attempts: int, died: bool
+) -> str | None:
     """Back to the queue, or failed once the attempts are used up.
 
     `died`: the process running it died (counted in `deaths`; failed after `max_attempts`
@@ -233,7 +249,7 @@ def retry_or_fail(engine: Engine, c: Claim, owner: str, reason: str, max_attempt
                 lease_expires_at=None,
                 failure_reason=reason[:4000],
                 finished_at=utcnow() if final else None,
-            )  # fmt: skip
+            )
         )
         return status.value if res.rowcount == 1 else None
 
@@ -263,7 +279,7 @@ def requeue_lost(engine: Engine) -> int:
                 Run.lease_owner,
                 Run.lease_expires_at,
                 Campaign.definition,
-            )  # fmt: skip
+            )
             .join(Campaign, Campaign.id == Run.campaign_id)
             .where(Run.status == RunStatus.RUNNING.value)
         ).all()
@@ -279,7 +295,7 @@ def requeue_lost(engine: Engine) -> int:
                 sa.update(Run)
                 .where(
                     Run.id == r.id, Run.attempt == r.attempt, Run.status == RunStatus.RUNNING.value
-                )  # fmt: skip
+                )
                 .values(
                     status=(RunStatus.FAILED if final else RunStatus.QUEUED).value,
                     deaths=deaths,
@@ -288,7 +304,7 @@ def requeue_lost(engine: Engine) -> int:
                     failure_reason=f"worker died {deaths} times (last: {why}, "
                     f"owner {r.lease_owner})",
                     finished_at=now if final else None,
-                )  # fmt: skip
+                )
             )
             n += res.rowcount
         _cancel_requeued(conn)
@@ -316,7 +332,7 @@ def pending_count(engine: Engine, campaign_id: int | None = None) -> int:
             .where(
                 Run.status.in_((RunStatus.QUEUED.value, RunStatus.RUNNING.value)),
                 Campaign.status.in_(ACTIVE_CAMPAIGNS),
-            )  # fmt: skip
+            )
         )
         if campaign_id is not None:
             q = q.where(Run.campaign_id == campaign_id)
@@ -327,23 +343,30 @@ def work_waiting(engine: Engine) -> bool:
     """True if a run waits for a worker or an active campaign's cases are not all sampled
     (two indexed EXISTS queries: cheap however many runs are stored)."""
     queued_run = (
-        sa.select(Run.id).join(Campaign, Campaign.id == Run.campaign_id)
+        sa.select(Run.id)
+        .join(Campaign, Campaign.id == Run.campaign_id)
         .where(Run.status == RunStatus.QUEUED.value, Campaign.status.in_(ACTIVE_CAMPAIGNS))
         .limit(1)
-    )  # fmt: skip
-    unprepared = sa.select(Campaign.id).where(Campaign.status.in_(ACTIVE_CAMPAIGNS),
-                                              Campaign.prepared_at.is_(None)).limit(1)  # fmt: skip
+    )
+    unprepared = (
+        sa.select(Campaign.id)
+        .where(Campaign.status.in_(ACTIVE_CAMPAIGNS), Campaign.prepared_at.is_(None))
+        .limit(1)
+    )
     with engine.begin() as conn:
-        return (conn.execute(queued_run).first() is not None
-                or conn.execute(unprepared).first() is not None)  # fmt: skip
+        return (
+            conn.execute(queued_run).first() is not None
+            or conn.execute(unprepared).first() is not None
+        )
 
 
 def complete_campaigns(engine: Engine, campaign_ids: set[int] | None = None) -> list[int]:
     """Mark active campaigns whose runs are all terminal as done; returns their ids."""
     finished: list[int] = []
     with engine.begin() as conn:
-        q = sa.select(Campaign.id).where(Campaign.status.in_(ACTIVE_CAMPAIGNS),
-                                         Campaign.prepared_at.is_not(None))  # fmt: skip
+        q = sa.select(Campaign.id).where(
+            Campaign.status.in_(ACTIVE_CAMPAIGNS), Campaign.prepared_at.is_not(None)
+        )
         if campaign_ids is not None:
             q = q.where(Campaign.id.in_(campaign_ids))
         for (cid,) in conn.execute(q).all():
@@ -357,9 +380,10 @@ def complete_campaigns(engine: Engine, campaign_ids: set[int] | None = None) -> 
             ).scalar_one()
             if open_runs == 0:
                 conn.execute(
-                    sa.update(Campaign).where(Campaign.id == cid)
+                    sa.update(Campaign)
+                    .where(Campaign.id == cid)
                     .values(status=CampaignStatus.DONE.value, updated_at=utcnow())
-                )  # fmt: skip
+                )
                 finished.append(cid)
     return finished
 
@@ -372,7 +396,7 @@ def requeue_campaign(engine: Engine, campaign_id: int) -> None:
             .where(
                 Campaign.id == campaign_id,
                 Campaign.status.in_((CampaignStatus.QUEUED.value, CampaignStatus.FAILED.value)),
-            )  # fmt: skip
+            )
             .values(status=CampaignStatus.RUNNING.value, updated_at=utcnow())
         )
 
@@ -383,7 +407,7 @@ def case_json(engine: Engine, campaign_id: int, case_index: int) -> dict[str, An
             conn.execute(
                 sa.select(CaseRow.case).where(
                     CaseRow.campaign_id == campaign_id, CaseRow.case_index == case_index
-                )  # fmt: skip
+                )
             ).scalar_one()
         )
 

@@ -43,7 +43,7 @@ from pydantic import BaseModel, Field
 from scipy.stats import ks_2samp, rankdata, spearmanr
 from sqlalchemy.engine import Engine
 
-from sim_core.dispersions import VARIABLES
+from sim_core.uncertainty.dispersions import VARIABLES
 from worker.db import CaseRow
 from worker.prepare import load_definition
 from worker.verdicts import RunRecord, load_runs
@@ -197,8 +197,15 @@ def indices(x: np.ndarray, y: np.ndarray, names: list[str]) -> tuple[list[Variab
     refused = ""
     with _quiet_single_thread():
         try:
-            d = delta.analyze(problem, x, y, num_resamples=NUM_RESAMPLES, conf_level=CONF_LEVEL,
-                              seed=SALIB_SEED, method="delta")  # fmt: skip
+            d = delta.analyze(
+                problem,
+                x,
+                y,
+                num_resamples=NUM_RESAMPLES,
+                conf_level=CONF_LEVEL,
+                seed=SALIB_SEED,
+                method="delta",
+            )
         except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
             # e.g. a rare 0/1 outcome: a bootstrap resample holds no 1 and its KDE is singular
             d, refused = nan, f"SALib delta refused: {str(exc).splitlines()[0][:160]}"

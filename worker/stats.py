@@ -15,8 +15,8 @@ import numpy as np
 import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
-from sim_core import constants as C
-from sim_core.guidance_nn import HANDOVER_KEY, HANDOVER_NOTE
+from sim_core.methods.nn.guidance import HANDOVER_KEY, HANDOVER_NOTE
+from sim_core.models import constants as C
 from worker.db import Run
 
 THESIS_FIGURES = {  # thesis chapter 5 (500 dispersed cases), for side-by-side tables
@@ -72,59 +72,91 @@ def _handed_over(r: sa.Row) -> bool:
 
 def method_stats(engine: Engine, campaign_id: int) -> list[MethodStats]:
     """The figures of every method of a campaign, in method-name order."""
-    cols = (Run.method, Run.case_index, Run.status, Run.injected_weight_lb, Run.in_target_box,
-            Run.propellant_fraction, Run.perigee_altitude_nmi, Run.apogee_altitude_nmi,
-            Run.wall_time_s, Run.failure_reason,
-            Run.details[HANDOVER_KEY].as_float().label("handover_s"))  # fmt: skip
+    cols = (
+        Run.method,
+        Run.case_index,
+        Run.status,
+        Run.injected_weight_lb,
+        Run.in_target_box,
+        Run.propellant_fraction,
+        Run.perigee_altitude_nmi,
+        Run.apogee_altitude_nmi,
+        Run.wall_time_s,
+        Run.failure_reason,
+        Run.details[HANDOVER_KEY].as_float().label("handover_s"),
+    )
     with engine.connect() as conn:
         rows = conn.execute(sa.select(*cols).where(Run.campaign_id == campaign_id)).all()
     by_method: dict[str, list[sa.Row]] = {}
     for r in rows:
         by_method.setdefault(r.method, []).append(r)
-    optimum = {r.case_index: r.injected_weight_lb for r in by_method.get("optimize", [])
-               if r.status == "done" and r.injected_weight_lb is not None}  # fmt: skip
+    optimum = {
+        r.case_index: r.injected_weight_lb
+        for r in by_method.get("optimize", [])
+        if r.status == "done" and r.injected_weight_lb is not None
+    }
     out = []
     for method in sorted(by_method):
         rs = by_method[method]
         done = [r for r in rs if r.status == "done"]
         w = np.array([r.injected_weight_lb for r in done], dtype=float)
-        pairs = [(optimum[r.case_index], r.injected_weight_lb) for r in done
-                 if r.case_index in optimum and method != "optimize"]  # fmt: skip
+        pairs = [
+            (optimum[r.case_index], r.injected_weight_lb)
+            for r in done
+            if r.case_index in optimum and method != "optimize"
+        ]
         gap = np.array([o - m for o, m in pairs])
         dv = np.array([C.ISP_S * C.G0_FPS2 * math.log(o / m) for o, m in pairs if o > 0 < m])
-        per = np.array([abs(r.perigee_altitude_nmi - PERIGEE_MID_NMI) for r in done
-                        if r.perigee_altitude_nmi is not None])  # fmt: skip
-        apo = np.array([abs(r.apogee_altitude_nmi - APOGEE_MID_NMI) for r in done
-                        if r.apogee_altitude_nmi is not None])  # fmt: skip
+        per = np.array(
+            [
+                abs(r.perigee_altitude_nmi - PERIGEE_MID_NMI)
+                for r in done
+                if r.perigee_altitude_nmi is not None
+            ]
+        )
+        apo = np.array(
+            [
+                abs(r.apogee_altitude_nmi - APOGEE_MID_NMI)
+                for r in done
+                if r.apogee_altitude_nmi is not None
+            ]
+        )
         walls = np.array([r.wall_time_s for r in done if r.wall_time_s is not None])
         n = len(rs)
 
         def stat(a: np.ndarray, fn: str) -> float:
             return _f(getattr(np, fn)(a)) if a.size else float("nan")
 
-        out.append(MethodStats(
-            method=method,
-            runs=n,
-            done=len(done),
-            failed=sum(r.status == "failed" for r in rs),
-            timeout=sum(r.status == "timeout" for r in rs),
-            pending=sum(r.status in ("queued", "running") for r in rs),
-            success_pct=100.0 * len(done) / n if n else float("nan"),
-            in_box_pct=100.0 * sum(bool(r.in_target_box) for r in done) / n if n else float("nan"),
-            injected_weight_mean_lb=stat(w, "mean"),
-            injected_weight_std_lb=stat(w, "std"),
-            injected_weight_min_lb=stat(w, "min"),
-            injected_weight_max_lb=stat(w, "max"),
-            propellant_fraction_mean=stat(np.array([r.propellant_fraction for r in done
-                                                    if r.propellant_fraction is not None]),
-                                          "mean"),  # fmt: skip
-            paired_cases=len(pairs),
-            paired_gap_mean_lb=stat(gap, "mean"),
-            paired_gap_max_lb=stat(gap, "max"),
-            paired_dv_loss_mean_fps=stat(dv, "mean"),
-            perigee_error_max_nmi=stat(per, "max"),
-            apogee_error_max_nmi=stat(apo, "max"),
-            wall_time_mean_s=stat(walls, "mean"),
-            domain_guard_handovers=sum(_handed_over(r) for r in rs),
-        ))  # fmt: skip
+        out.append(
+            MethodStats(
+                method=method,
+                runs=n,
+                done=len(done),
+                failed=sum(r.status == "failed" for r in rs),
+                timeout=sum(r.status == "timeout" for r in rs),
+                pending=sum(r.status in ("queued", "running") for r in rs),
+                success_pct=100.0 * len(done) / n if n else float("nan"),
+                in_box_pct=100.0 * sum(bool(r.in_target_box) for r in done) / n
+                if n
+                else float("nan"),
+                injected_weight_mean_lb=stat(w, "mean"),
+                injected_weight_std_lb=stat(w, "std"),
+                injected_weight_min_lb=stat(w, "min"),
+                injected_weight_max_lb=stat(w, "max"),
+                propellant_fraction_mean=stat(
+                    np.array(
+                        [r.propellant_fraction for r in done if r.propellant_fraction is not None]
+                    ),
+                    "mean",
+                ),
+                paired_cases=len(pairs),
+                paired_gap_mean_lb=stat(gap, "mean"),
+                paired_gap_max_lb=stat(gap, "max"),
+                paired_dv_loss_mean_fps=stat(dv, "mean"),
+                perigee_error_max_nmi=stat(per, "max"),
+                apogee_error_max_nmi=stat(apo, "max"),
+                wall_time_mean_s=stat(walls, "mean"),
+                domain_guard_handovers=sum(_handed_over(r) for r in rs),
+            )
+        )
     return out

@@ -34,10 +34,14 @@ def fold_deltas(engine: Engine) -> int:
     """Move the appended tally changes into `run_tallies`; returns how many were folded."""
     with engine.begin() as conn:
         rows = conn.execute(
-            sa.delete(RunTallyDelta).returning(RunTallyDelta.method, RunTallyDelta.status,
-                                               RunTallyDelta.bucket, RunTallyDelta.n,
-                                               RunTallyDelta.wall_time_sum_s)
-        ).all()  # fmt: skip
+            sa.delete(RunTallyDelta).returning(
+                RunTallyDelta.method,
+                RunTallyDelta.status,
+                RunTallyDelta.bucket,
+                RunTallyDelta.n,
+                RunTallyDelta.wall_time_sum_s,
+            )
+        ).all()
         sums: dict[tuple[str, str, int], list[float]] = {}
         for m, s, b, n, w in rows:
             acc = sums.setdefault((m, s, b), [0, 0.0])
@@ -45,13 +49,18 @@ def fold_deltas(engine: Engine) -> int:
             acc[1] += w
         insert = postgresql.insert if conn.dialect.name == "postgresql" else sqlite.insert
         for (m, s, b), (dn, dw) in sorted(sums.items()):
-            stmt = insert(RunTally).values(method=m, status=s, bucket=b, n=int(dn),
-                                           wall_time_sum_s=dw)  # fmt: skip
-            conn.execute(stmt.on_conflict_do_update(
-                index_elements=["method", "status", "bucket"],
-                set_={"n": RunTally.n + stmt.excluded.n,
-                      "wall_time_sum_s": RunTally.wall_time_sum_s + stmt.excluded.wall_time_sum_s},
-            ))  # fmt: skip
+            stmt = insert(RunTally).values(
+                method=m, status=s, bucket=b, n=int(dn), wall_time_sum_s=dw
+            )
+            conn.execute(
+                stmt.on_conflict_do_update(
+                    index_elements=["method", "status", "bucket"],
+                    set_={
+                        "n": RunTally.n + stmt.excluded.n,
+                        "wall_time_sum_s": RunTally.wall_time_sum_s + stmt.excluded.wall_time_sum_s,
+                    },
+                )
+            )
     return len(rows)
 
 
@@ -61,9 +70,14 @@ def read_tallies(engine: Engine) -> dict[str, MethodTally]:
     out: dict[str, MethodTally] = {}
     with engine.begin() as conn:
         for m, s, b, n, w in conn.execute(
-            sa.select(RunTally.method, RunTally.status, RunTally.bucket, RunTally.n,
-                      RunTally.wall_time_sum_s)
-        ).all():  # fmt: skip
+            sa.select(
+                RunTally.method,
+                RunTally.status,
+                RunTally.bucket,
+                RunTally.n,
+                RunTally.wall_time_sum_s,
+            )
+        ).all():
             t = out.setdefault(m, MethodTally())
             if b == COUNT_BUCKET:
                 t.by_status[s] = int(n)

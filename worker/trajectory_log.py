@@ -31,7 +31,7 @@ from mcap.reader import make_reader
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
-from sim_core.results import FlightResult, MecoSummary
+from sim_core.sim.results import FlightResult, MecoSummary
 
 FT_TO_M = 0.3048  # exact
 LIBRARY = "ascent worker.trajectory_log"

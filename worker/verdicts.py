@@ -34,7 +34,7 @@ from pydantic import BaseModel, Field
 from scipy.stats import beta, binom
 from sqlalchemy.engine import Engine
 
-from sim_core import constants as C
+from sim_core.models import constants as C
 from worker.campaign import CampaignDefinition
 from worker.db import Campaign, Run
 from worker.requirements import CONFIDENCE, OPS, ColumnTest, Requirement

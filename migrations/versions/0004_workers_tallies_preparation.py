@@ -40,31 +40,45 @@ def _changes(row: str, sign: int) -> list[tuple[str, str]]:
     """(SELECT list, WHERE) of the tally changes of one old (-1) or new (+1) row."""
     count = (f"{row}.method, {row}.status, -1, {sign}, 0.0", "1 = 1")
     wall = f"{row}.wall_time_s"
-    hist = (f"{row}.method, 'done', {_bucket(wall)}, {sign}, {sign} * {wall}",
-            f"{row}.status = 'done' AND {wall} IS NOT NULL")  # fmt: skip
+    hist = (
+        f"{row}.method, 'done', {_bucket(wall)}, {sign}, {sign} * {wall}",
+        f"{row}.status = 'done' AND {wall} IS NOT NULL",
+    )
     return [count, hist]
 
 
 def _sqlite_upsert(select: str, where: str) -> str:
-    return (f"INSERT INTO run_tallies {COLS} SELECT {select} WHERE {where} "
-            "ON CONFLICT (method, status, bucket) DO UPDATE SET n = n + excluded.n, "
-            "wall_time_sum_s = wall_time_sum_s + excluded.wall_time_sum_s;")  # fmt: skip
+    return (
+        f"INSERT INTO run_tallies {COLS} SELECT {select} WHERE {where} "
+        "ON CONFLICT (method, status, bucket) DO UPDATE SET n = n + excluded.n, "
+        "wall_time_sum_s = wall_time_sum_s + excluded.wall_time_sum_s;"
+    )
 
 
 def _sqlite_triggers() -> None:
     watched = "UPDATE OF status, method, wall_time_s"
-    for name, event, rows in (("insert", "INSERT", ["NEW"]), ("delete", "DELETE", ["OLD"]),
-                              ("update", watched, ["OLD", "NEW"])):  # fmt: skip
-        body = " ".join(_sqlite_upsert(sel, wh) for r in rows
-                        for sel, wh in _changes(r, -1 if r == "OLD" else 1))  # fmt: skip
-        op.execute(f"CREATE TRIGGER trg_runs_tally_{name} AFTER {event} ON runs "
-                   f"FOR EACH ROW BEGIN {body} END")  # fmt: skip
+    for name, event, rows in (
+        ("insert", "INSERT", ["NEW"]),
+        ("delete", "DELETE", ["OLD"]),
+        ("update", watched, ["OLD", "NEW"]),
+    ):
+        body = " ".join(
+            _sqlite_upsert(sel, wh)
+            for r in rows
+            for sel, wh in _changes(r, -1 if r == "OLD" else 1)
+        )
+        op.execute(
+            f"CREATE TRIGGER trg_runs_tally_{name} AFTER {event} ON runs "
+            f"FOR EACH ROW BEGIN {body} END"
+        )
 
 
 def _postgresql_trigger() -> None:
     def appends(row: str, sign: int) -> str:
-        return " ".join(f"INSERT INTO run_tally_deltas {COLS} SELECT {sel} WHERE {wh};"
-                        for sel, wh in _changes(row, sign))  # fmt: skip
+        return " ".join(
+            f"INSERT INTO run_tally_deltas {COLS} SELECT {sel} WHERE {wh};"
+            for sel, wh in _changes(row, sign)
+        )
 
     op.execute(f"""
         CREATE FUNCTION ascent_run_tally() RETURNS trigger LANGUAGE plpgsql AS $$
@@ -72,7 +86,7 @@ def _postgresql_trigger() -> None:
           IF TG_OP IN ('UPDATE', 'DELETE') THEN {appends("OLD", -1)} END IF;
           IF TG_OP IN ('UPDATE', 'INSERT') THEN {appends("NEW", 1)} END IF;
           RETURN NULL;
-        END $$""")  # fmt: skip
+        END $$""")
     op.execute(
         "CREATE TRIGGER trg_runs_tally AFTER INSERT OR DELETE OR UPDATE OF status, "
         "method, wall_time_s ON runs FOR EACH ROW EXECUTE FUNCTION ascent_run_tally()"
@@ -114,12 +128,16 @@ def upgrade() -> None:
     op.add_column("campaigns", sa.Column("status_reason", sa.Text))
     op.add_column("campaigns", sa.Column("body_sha256", sa.String(64)))
     op.execute("UPDATE campaigns SET cases_ready = n_cases, prepared_at = created_at")
-    op.execute(f"INSERT INTO run_tallies {COLS} SELECT method, status, -1, count(*), 0.0 "
-               "FROM runs GROUP BY method, status")  # fmt: skip
+    op.execute(
+        f"INSERT INTO run_tallies {COLS} SELECT method, status, -1, count(*), 0.0 "
+        "FROM runs GROUP BY method, status"
+    )
     bucket = _bucket("wall_time_s")
-    op.execute(f"INSERT INTO run_tallies {COLS} SELECT method, 'done', {bucket}, count(*), "
-               "sum(wall_time_s) FROM runs WHERE status = 'done' AND wall_time_s IS NOT NULL "
-               f"GROUP BY method, {bucket}")  # fmt: skip
+    op.execute(
+        f"INSERT INTO run_tallies {COLS} SELECT method, 'done', {bucket}, count(*), "
+        "sum(wall_time_s) FROM runs WHERE status = 'done' AND wall_time_s IS NOT NULL "
+        f"GROUP BY method, {bucket}"
+    )
     if op.get_bind().dialect.name == "postgresql":
         _postgresql_trigger()
     else:

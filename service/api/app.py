@@ -38,9 +38,16 @@ log = logging.getLogger("ascent.api")
 health_router = APIRouter(tags=["health"])
 
 
-@health_router.get("/healthz", response_model=Health,
-                   responses={503: {"model": Health, "description": "database unreachable, or "
-                                    "work waiting and no live worker"}})  # fmt: skip
+@health_router.get(
+    "/healthz",
+    response_model=Health,
+    responses={
+        503: {
+            "model": Health,
+            "description": "database unreachable, or work waiting and no live worker",
+        }
+    },
+)
 def healthz(eng: deps.EngineDep, st: deps.SettingsDep) -> Any:
     """Database reachability and the workers' heartbeats (never needs a token): 503 when the
     database is unreachable, or when runs wait (or cases are to be sampled) and no worker has
@@ -49,25 +56,43 @@ def healthz(eng: deps.EngineDep, st: deps.SettingsDep) -> Any:
         waiting = work_waiting(eng)
         seen = workers(eng, st.worker_stale_s)
     except sa.exc.SQLAlchemyError as exc:
-        return JSONResponse({"status": "error", "database": type(exc).__name__,
-                             "work_waiting": None, "worker": None,
-                             "detail": "database unreachable"}, 503)  # fmt: skip
+        return JSONResponse(
+            {
+                "status": "error",
+                "database": type(exc).__name__,
+                "work_waiting": None,
+                "worker": None,
+                "detail": "database unreachable",
+            },
+            503,
+        )
     alive = [w for w in seen if w.alive]
-    worker = {"alive": len(alive), "heartbeat_age_s": seen[0].heartbeat_age_s if seen else None,
-              "status": alive[0].status if alive else None,
-              "statuses": [w.status for w in alive]}  # fmt: skip
+    worker = {
+        "alive": len(alive),
+        "heartbeat_age_s": seen[0].heartbeat_age_s if seen else None,
+        "status": alive[0].status if alive else None,
+        "statuses": [w.status for w in alive],
+    }
     body = {"status": "ok", "database": "ok", "work_waiting": waiting, "worker": worker}
     if waiting and not alive:
-        detail = (f"no worker running: none has heart-beaten for {st.worker_stale_s:g} s "
-                  "(ASCENT_WORKER_STALE_S) while work waits")  # fmt: skip
+        detail = (
+            f"no worker running: none has heart-beaten for {st.worker_stale_s:g} s "
+            "(ASCENT_WORKER_STALE_S) while work waits"
+        )
         return JSONResponse(body | {"status": "error", "detail": detail}, 503)
     return body
 
 
 async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, RequestValidationError)
-    errors = [{"loc": list(e.get("loc", ())), "msg": str(e.get("msg", "")),
-               "type": str(e.get("type", ""))} for e in exc.errors()]  # fmt: skip
+    errors = [
+        {
+            "loc": list(e.get("loc", ())),
+            "msg": str(e.get("msg", "")),
+            "type": str(e.get("type", "")),
+        }
+        for e in exc.errors()
+    ]
     return JSONResponse({"detail": errors}, status_code=422)
 
 
@@ -78,11 +103,16 @@ async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
 
 def _openapi(app: FastAPI) -> dict[str, Any]:
     if app.openapi_schema is None:
-        schema = get_openapi(title=app.title, version=app.version, routes=app.routes,
-                             description=app.description)  # fmt: skip
+        schema = get_openapi(
+            title=app.title, version=app.version, routes=app.routes, description=app.description
+        )
         schema.setdefault("components", {})["securitySchemes"] = {
-            "bearer": {"type": "http", "scheme": "bearer",
-                       "description": "ASCENT_API_TOKEN, when the server has one"}}  # fmt: skip
+            "bearer": {
+                "type": "http",
+                "scheme": "bearer",
+                "description": "ASCENT_API_TOKEN, when the server has one",
+            }
+        }
         schema["security"] = [{"bearer": []}]
         app.openapi_schema = schema
     return app.openapi_schema

@@ -77,18 +77,22 @@ class BearerAuth:
         if _matches(given, self.tokens):
             assert given is not None
             location = scope.get("root_path", "") + scope["path"] + (f"?{rest}" if rest else "")
-            response = Response(status_code=303, headers={"Location": location,
-                                                          "Cache-Control": "no-store"})  # fmt: skip
+            response = Response(
+                status_code=303, headers={"Location": location, "Cache-Control": "no-store"}
+            )
             response.set_cookie(COOKIE, given, path="/", httponly=True, samesite="strict")
             await response(scope, receive, send)
             return
         sent = b"authorization" in headers
         response = JSONResponse(
-            {"detail": "invalid token" if sent else "missing token: send Authorization: "
-             "Bearer <ASCENT_API_TOKEN>"},
+            {
+                "detail": "invalid token"
+                if sent
+                else "missing token: send Authorization: Bearer <ASCENT_API_TOKEN>"
+            },
             status_code=401,
             headers={"WWW-Authenticate": 'Bearer realm="ascent"'},
-        )  # fmt: skip
+        )
         await response(scope, receive, send)
 
 

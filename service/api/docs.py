@@ -28,11 +28,13 @@ def add_docs(app: FastAPI, prefix: str) -> None:
     @app.get(f"{prefix}/docs", include_in_schema=False)
     async def swagger_ui() -> HTMLResponse:
         return get_swagger_ui_html(
-            openapi_url=openapi_url, title=f"{app.title} - API docs",
+            openapi_url=openapi_url,
+            title=f"{app.title} - API docs",
             swagger_js_url=f"{assets}/swagger-ui-bundle.js",
             swagger_css_url=f"{assets}/swagger-ui.css",
-            swagger_favicon_url=f"{assets}/favicon.png", oauth2_redirect_url=oauth2,
-        )  # fmt: skip
+            swagger_favicon_url=f"{assets}/favicon.png",
+            oauth2_redirect_url=oauth2,
+        )
 
     @app.get(oauth2, include_in_schema=False)
     async def swagger_ui_redirect() -> HTMLResponse:
@@ -41,7 +43,9 @@ def add_docs(app: FastAPI, prefix: str) -> None:
     @app.get(f"{prefix}/redoc", include_in_schema=False)
     async def redoc() -> HTMLResponse:
         return get_redoc_html(
-            openapi_url=openapi_url, title=f"{app.title} - ReDoc",
+            openapi_url=openapi_url,
+            title=f"{app.title} - ReDoc",
             redoc_js_url=f"{assets}/redoc.standalone.js",
-            redoc_favicon_url=f"{assets}/favicon.png", with_google_fonts=False,
-        )  # fmt: skip
+            redoc_favicon_url=f"{assets}/favicon.png",
+            with_google_fonts=False,
+        )

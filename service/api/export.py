@@ -28,11 +28,17 @@ from worker.db import DRAW_COLUMNS, SUMMARY_COLUMNS, CaseRow, Run
 
 router = APIRouter(tags=["export"])
 BATCH_CASES = 500
-RUN_COLUMNS = ("campaign_id", "case_index", "method", "status", "attempt", "failure_reason",
-               "wall_time_s")  # fmt: skip
+RUN_COLUMNS = (
+    "campaign_id",
+    "case_index",
+    "method",
+    "status",
+    "attempt",
+    "failure_reason",
+    "wall_time_s",
+)
 COLUMNS = (*RUN_COLUMNS, *(f"draw_{c}" for c in DRAW_COLUMNS), *SUMMARY_COLUMNS)
-MEDIA = {"csv": "text/csv", "json": "application/json",
-         "parquet": "application/vnd.apache.parquet"}  # fmt: skip
+MEDIA = {"csv": "text/csv", "json": "application/json", "parquet": "application/vnd.apache.parquet"}
 
 
 def _type(column: str) -> pa.DataType:
@@ -50,19 +56,28 @@ SCHEMA = pa.schema([(c, _type(c)) for c in COLUMNS])
 
 def rows(eng: Engine, campaign_id: int, n_cases: int) -> Iterator[list[dict[str, Any]]]:
     """The campaign's runs joined with their case's draws, in batches of BATCH_CASES cases."""
-    cols = [*(getattr(Run, c) for c in RUN_COLUMNS),
-            *(getattr(CaseRow, c).label(f"draw_{c}") for c in DRAW_COLUMNS),
-            *(getattr(Run, c) for c in SUMMARY_COLUMNS)]  # fmt: skip
+    cols = [
+        *(getattr(Run, c) for c in RUN_COLUMNS),
+        *(getattr(CaseRow, c).label(f"draw_{c}") for c in DRAW_COLUMNS),
+        *(getattr(Run, c) for c in SUMMARY_COLUMNS),
+    ]
     for start in range(0, n_cases, BATCH_CASES):
         with eng.begin() as conn:
             batch = conn.execute(
                 sa.select(*cols)
-                .join(CaseRow, sa.and_(CaseRow.campaign_id == Run.campaign_id,
-                                       CaseRow.case_index == Run.case_index))
-                .where(Run.campaign_id == campaign_id,
-                       Run.case_index >= start, Run.case_index < start + BATCH_CASES)
+                .join(
+                    CaseRow,
+                    sa.and_(
+                        CaseRow.campaign_id == Run.campaign_id, CaseRow.case_index == Run.case_index
+                    ),
+                )
+                .where(
+                    Run.campaign_id == campaign_id,
+                    Run.case_index >= start,
+                    Run.case_index < start + BATCH_CASES,
+                )
                 .order_by(Run.case_index, Run.method)
-            ).all()  # fmt: skip
+            ).all()
         yield [deps.finite(dict(r._mapping)) for r in batch]
 
 
@@ -123,10 +138,14 @@ def _parquet(batches: Iterator[list[dict[str, Any]]]) -> Iterator[bytes]:
 @router.get(
     "/campaigns/{campaign_id}/export",
     response_class=StreamingResponse,
-    responses={404: {"model": ErrorOut, "description": "no such campaign"},
-               200: {"content": {m: {} for m in MEDIA.values()},
-                     "description": "one row per run: draws and MECO summary"}},
-)  # fmt: skip
+    responses={
+        404: {"model": ErrorOut, "description": "no such campaign"},
+        200: {
+            "content": {m: {} for m in MEDIA.values()},
+            "description": "one row per run: draws and MECO summary",
+        },
+    },
+)
 def export_campaign(
     campaign_id: deps.CampaignId,
     eng: deps.EngineDep,
@@ -136,9 +155,12 @@ def export_campaign(
     row = deps.campaign_or_404(eng, campaign_id)
     batches = rows(eng, campaign_id, row.n_cases)
     body: Iterator[str] | Iterator[bytes] = (
-        _parquet(batches) if format == "parquet" else _csv(batches) if format == "csv"
+        _parquet(batches)
+        if format == "parquet"
+        else _csv(batches)
+        if format == "csv"
         else _json(batches)
-    )  # fmt: skip
+    )
     name = f"campaign{campaign_id}.{format}"
     disposition = {"Content-Disposition": f'attachment; filename="{name}"'}
     return StreamingResponse(body, media_type=MEDIA[format], headers=disposition)

@@ -38,21 +38,26 @@ class StoreCollector:
             per_status = sa.select(Campaign.status, sa.func.count()).group_by(Campaign.status)
             campaigns = {s: n for s, n in conn.execute(per_status).all()}
         per = {m: t.by_status for m, t in tallies.items()}
-        done = CounterMetricFamily("ascent_runs_done", "runs finished with a result",
-                                   labels=["method"])  # fmt: skip
-        failed = CounterMetricFamily("ascent_runs_failed", "runs failed or timed out",
-                                     labels=["method"])  # fmt: skip
-        flying = GaugeMetricFamily("ascent_runs_in_flight", "runs claimed by a worker",
-                                   labels=["method"])  # fmt: skip
-        queued = GaugeMetricFamily("ascent_runs_queued", "runs waiting for a worker",
-                                   labels=["method"])  # fmt: skip
+        done = CounterMetricFamily(
+            "ascent_runs_done", "runs finished with a result", labels=["method"]
+        )
+        failed = CounterMetricFamily(
+            "ascent_runs_failed", "runs failed or timed out", labels=["method"]
+        )
+        flying = GaugeMetricFamily(
+            "ascent_runs_in_flight", "runs claimed by a worker", labels=["method"]
+        )
+        queued = GaugeMetricFamily(
+            "ascent_runs_queued", "runs waiting for a worker", labels=["method"]
+        )
         for method, c in sorted(per.items()):
             done.add_metric([method], c.get(RunStatus.DONE.value, 0))
             failed.add_metric([method], c.get("failed", 0) + c.get("timeout", 0))
             flying.add_metric([method], c.get(RunStatus.RUNNING.value, 0))
             queued.add_metric([method], c.get(RunStatus.QUEUED.value, 0))
-        hist = HistogramMetricFamily("ascent_run_duration_seconds",
-                                     "wall time of done runs [s]", labels=["method"])  # fmt: skip
+        hist = HistogramMetricFamily(
+            "ascent_run_duration_seconds", "wall time of done runs [s]", labels=["method"]
+        )
         for method, t in sorted(tallies.items()):
             if not any(t.buckets):
                 continue
@@ -77,8 +82,9 @@ def _registry(request: Request) -> CollectorRegistry:
     return reg
 
 
-@router.get("/metrics", response_class=Response,
-            responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}})  # fmt: skip
+@router.get(
+    "/metrics", response_class=Response, responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}}
+)
 def metrics(reg: Annotated[CollectorRegistry, Depends(_registry)]) -> Response:
     """Prometheus text exposition."""
     return Response(generate_latest(reg), media_type=CONTENT_TYPE_LATEST)

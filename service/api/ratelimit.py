@@ -40,8 +40,11 @@ class TokenBuckets:
         return 0.0
 
     def _forget_idle(self, now: float) -> None:
-        full = [c for c, (t, at) in self._buckets.items()
-                if t + (now - at) * self.per_s >= self.capacity]  # fmt: skip
+        full = [
+            c
+            for c, (t, at) in self._buckets.items()
+            if t + (now - at) * self.per_s >= self.capacity
+        ]
         for c in full:
             del self._buckets[c]
 

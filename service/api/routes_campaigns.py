@@ -36,18 +36,26 @@ NOT_FOUND: dict[int | str, dict[str, Any]] = {
 }
 IdempotencyKey = Annotated[
     str | None,
-    Header(max_length=200, pattern=r"^[\x21-\x7e]+$",
-           description="a retried submit with the same key and body returns the same "
-           "campaign (200); the same key with another body is a 422 (IETF Idempotency-Key "
-           "draft); keys are forgotten after ASCENT_IDEMPOTENCY_TTL_S"),
-]  # fmt: skip
+    Header(
+        max_length=200,
+        pattern=r"^[\x21-\x7e]+$",
+        description="a retried submit with the same key and body returns the same "
+        "campaign (200); the same key with another body is a 422 (IETF Idempotency-Key "
+        "draft); keys are forgotten after ASCENT_IDEMPOTENCY_TTL_S",
+    ),
+]
 
 
 def links(campaign_id: int) -> CampaignLinks:
     base = f"/api/v1/campaigns/{campaign_id}"
-    return CampaignLinks(self=base, cases=f"{base}/cases", stats=f"{base}/stats",
-                         export=f"{base}/export?format=csv", cancel=f"{base}/cancel",
-                         dashboard=f"/campaigns/{campaign_id}")  # fmt: skip
+    return CampaignLinks(
+        self=base,
+        cases=f"{base}/cases",
+        stats=f"{base}/stats",
+        export=f"{base}/export?format=csv",
+        cancel=f"{base}/cancel",
+        dashboard=f"/campaigns/{campaign_id}",
+    )
 
 
 def _run_times(eng: Engine, campaign_id: int) -> tuple[dict[str, Any], Any, Any]:
@@ -57,13 +65,13 @@ def _run_times(eng: Engine, campaign_id: int) -> tuple[dict[str, Any], Any, Any]
             sa.select(Run.method, sa.func.avg(Run.wall_time_s), sa.func.sum(Run.wall_time_s))
             .where(Run.campaign_id == campaign_id, Run.status == RunStatus.DONE.value)
             .group_by(Run.method)
-        ).all()  # fmt: skip
+        ).all()
         first, last = conn.execute(
-            sa.select(sa.func.min(Run.started_at), sa.func.max(Run.finished_at))
-            .where(Run.campaign_id == campaign_id)
-        ).one()  # fmt: skip
-    timings = {m: {"mean_wall_time_s": mean, "total_wall_time_s": total}
-               for m, mean, total in rows}  # fmt: skip
+            sa.select(sa.func.min(Run.started_at), sa.func.max(Run.finished_at)).where(
+                Run.campaign_id == campaign_id
+            )
+        ).one()
+    timings = {m: {"mean_wall_time_s": mean, "total_wall_time_s": total} for m, mean, total in rows}
     return timings, first, last
 
 
@@ -87,34 +95,55 @@ def campaign_out(eng: Engine, row: Any) -> CampaignOut:
         total = row.n_cases * len(methods)
         remaining = total - fin
     return CampaignOut(
-        id=row.id, name=row.name, kind=row.kind, seed=row.seed, n_cases=row.n_cases,
-        status=row.status, methods=methods, cases_ready=row.cases_ready, sampling=sampling,
-        status_reason=row.status_reason, created_at=deps.utc(row.created_at),
-        updated_at=deps.utc(row.updated_at), definition=row.definition,
+        id=row.id,
+        name=row.name,
+        kind=row.kind,
+        seed=row.seed,
+        n_cases=row.n_cases,
+        status=row.status,
+        methods=methods,
+        cases_ready=row.cases_ready,
+        sampling=sampling,
+        status_reason=row.status_reason,
+        created_at=deps.utc(row.created_at),
+        updated_at=deps.utc(row.updated_at),
+        definition=row.definition,
         counts={m: counts.get(m, {}) for m in methods},
-        progress={"runs_total": total, "runs_finished": fin,
-                  "fraction": fin / total if total else 0.0,
-                  "eta_s": eta_s(remaining, fin, elapsed) if active or not remaining else None,
-                  "elapsed_s": elapsed},
-        timings={m: timings.get(m, {"mean_wall_time_s": None, "total_wall_time_s": None})
-                 for m in methods},
+        progress={
+            "runs_total": total,
+            "runs_finished": fin,
+            "fraction": fin / total if total else 0.0,
+            "eta_s": eta_s(remaining, fin, elapsed) if active or not remaining else None,
+            "elapsed_s": elapsed,
+        },
+        timings={
+            m: timings.get(m, {"mean_wall_time_s": None, "total_wall_time_s": None})
+            for m in methods
+        },
         links=links(row.id),
-    )  # fmt: skip
+    )
 
 
 def _case_limit_error(d: CampaignDefinition, st: Settings) -> None:
     if d.kind == "dispersion" and d.cases > st.max_cases:
-        raise RequestValidationError([{
-            "loc": ("body", "cases"), "type": "less_than_equal",
-            "msg": f"at most {st.max_cases} cases per campaign (ASCENT_MAX_CASES)",
-        }])  # fmt: skip
+        raise RequestValidationError(
+            [
+                {
+                    "loc": ("body", "cases"),
+                    "type": "less_than_equal",
+                    "msg": f"at most {st.max_cases} cases per campaign (ASCENT_MAX_CASES)",
+                }
+            ]
+        )
 
 
 def _body_error(exc: ValidationError, prefix: tuple[str, ...], note: str) -> Exception:
-    return RequestValidationError([
-        {"loc": (*prefix, *e["loc"]), "msg": note + e["msg"], "type": e["type"]}
-        for e in exc.errors()
-    ])  # fmt: skip
+    return RequestValidationError(
+        [
+            {"loc": (*prefix, *e["loc"]), "msg": note + e["msg"], "type": e["type"]}
+            for e in exc.errors()
+        ]
+    )
 
 
 @router.get("/presets", response_model=dict[str, dict[str, Any]])
@@ -129,20 +158,29 @@ def presets() -> dict[str, dict[str, Any]]:
 
 
 def _key_reused(key: str) -> Exception:
-    return RequestValidationError([{
-        "loc": ("header", "idempotency-key"), "type": "idempotency_key_reused",
-        "msg": f"Idempotency-Key {key!r} was already used with a different request body; "
-               "use a new key for a new campaign",
-    }])  # fmt: skip
+    return RequestValidationError(
+        [
+            {
+                "loc": ("header", "idempotency-key"),
+                "type": "idempotency_key_reused",
+                "msg": f"Idempotency-Key {key!r} was already used with a different request body; "
+                "use a new key for a new campaign",
+            }
+        ]
+    )
 
 
 @router.post(
-    "/campaigns", status_code=201, response_model=CampaignCreated,
-    responses={200: {"model": CampaignCreated, "description": "a retried submit (same key)"},
-               413: {"model": ErrorOut, "description": "body over ASCENT_MAX_BODY_BYTES"},
-               429: RATE_LIMITED},
+    "/campaigns",
+    status_code=201,
+    response_model=CampaignCreated,
+    responses={
+        200: {"model": CampaignCreated, "description": "a retried submit (same key)"},
+        413: {"model": ErrorOut, "description": "body over ASCENT_MAX_BODY_BYTES"},
+        429: RATE_LIMITED,
+    },
     dependencies=[Depends(submit_rate_limit)],
-)  # fmt: skip
+)
 def submit_campaign(
     body: CampaignSubmit,
     response: Response,
@@ -190,11 +228,15 @@ def list_campaigns(
         total = conn.execute(sa.select(sa.func.count()).select_from(Campaign).where(*where))
         n = int(total.scalar_one())
         rows = conn.execute(
-            sa.select(Campaign).where(*where).order_by(Campaign.id.desc())
-            .limit(limit).offset(offset)
-        ).all()  # fmt: skip
-    return CampaignPage(items=[campaign_out(eng, r) for r in rows], total=n, limit=limit,
-                        offset=offset)  # fmt: skip
+            sa.select(Campaign)
+            .where(*where)
+            .order_by(Campaign.id.desc())
+            .limit(limit)
+            .offset(offset)
+        ).all()
+    return CampaignPage(
+        items=[campaign_out(eng, r) for r in rows], total=n, limit=limit, offset=offset
+    )
 
 
 @router.get("/campaigns/{campaign_id}", response_model=CampaignOut, responses=NOT_FOUND)
@@ -204,11 +246,11 @@ def get_campaign(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> CampaignO
 
 
 @router.post(
-    "/campaigns/{campaign_id}/cancel", response_model=CampaignOut,
+    "/campaigns/{campaign_id}/cancel",
+    response_model=CampaignOut,
     responses=NOT_FOUND | {409: {"model": ErrorOut, "description": "already finished"}},
-)  # fmt: skip
-def cancel_campaign(campaign_id: deps.CampaignId,
-                    eng: deps.EngineDep) -> CampaignOut:  # fmt: skip
+)
+def cancel_campaign(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> CampaignOut:
     """Cancel: queued runs are never flown; runs in flight finish and are kept."""
     deps.campaign_or_404(eng, campaign_id)
     if not queue.cancel_campaign(eng, campaign_id):

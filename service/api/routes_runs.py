@@ -20,16 +20,30 @@ router = APIRouter(tags=["runs"])
 NOT_FOUND: dict[int | str, dict[str, Any]] = {
     404: {"model": ErrorOut, "description": "no such campaign, case or run"}
 }
-BRIEF = ("status", "attempt", "failure_reason", "end_reason", "injected_weight_lb",
-         "perigee_altitude_nmi", "apogee_altitude_nmi", "in_target_box", "wall_time_s")  # fmt: skip
+BRIEF = (
+    "status",
+    "attempt",
+    "failure_reason",
+    "end_reason",
+    "injected_weight_lb",
+    "perigee_altitude_nmi",
+    "apogee_altitude_nmi",
+    "in_target_box",
+    "wall_time_s",
+)
 
 
 def _method_filter(method: str | None) -> str | None:
     if method is not None and method not in METHODS:
-        raise RequestValidationError([{
-            "loc": ("query", "method"), "type": "enum",
-            "msg": f"unknown method {method[:64]!r}; known: {', '.join(sorted(METHODS))}",
-        }])  # fmt: skip
+        raise RequestValidationError(
+            [
+                {
+                    "loc": ("query", "method"),
+                    "type": "enum",
+                    "msg": f"unknown method {method[:64]!r}; known: {', '.join(sorted(METHODS))}",
+                }
+            ]
+        )
     return method
 
 
@@ -54,22 +68,33 @@ def list_cases(
         indices = sa.select(Run.case_index).where(*where).distinct()
         total = conn.execute(sa.select(sa.func.count()).select_from(indices.subquery()))
         n = int(total.scalar_one())
-        page = [i for (i,) in conn.execute(
-            indices.order_by(Run.case_index).limit(limit).offset(offset)).all()]  # fmt: skip
+        page = [
+            i
+            for (i,) in conn.execute(
+                indices.order_by(Run.case_index).limit(limit).offset(offset)
+            ).all()
+        ]
         cases = conn.execute(
             sa.select(CaseRow.case_index, *(getattr(CaseRow, c) for c in DRAW_COLUMNS))
             .where(CaseRow.campaign_id == campaign_id, CaseRow.case_index.in_(page))
             .order_by(CaseRow.case_index)
-        ).all()  # fmt: skip
+        ).all()
         runs = conn.execute(
-            sa.select(Run.case_index, Run.method, *(getattr(Run, c) for c in BRIEF))
-            .where(*where, Run.case_index.in_(page))
-        ).all()  # fmt: skip
+            sa.select(Run.case_index, Run.method, *(getattr(Run, c) for c in BRIEF)).where(
+                *where, Run.case_index.in_(page)
+            )
+        ).all()
     by_case: dict[int, dict[str, Any]] = {i: {} for i in page}
     for r in runs:
         by_case[r.case_index][r.method] = {c: getattr(r, c) for c in BRIEF}
-    items = [{"case_index": c.case_index, "draws": {k: getattr(c, k) for k in DRAW_COLUMNS},
-              "runs": by_case[c.case_index]} for c in cases]  # fmt: skip
+    items = [
+        {
+            "case_index": c.case_index,
+            "draws": {k: getattr(c, k) for k in DRAW_COLUMNS},
+            "runs": by_case[c.case_index],
+        }
+        for c in cases
+    ]
     return deps.finite({"items": items, "total": n, "limit": limit, "offset": offset})
 
 
@@ -80,11 +105,12 @@ def _run_row(eng: Engine, campaign_id: int, case_index: int, method: str) -> Any
         row = conn.execute(
             sa.select(Run).where(
                 Run.campaign_id == campaign_id, Run.case_index == case_index, Run.method == method
-            )  # fmt: skip
+            )
         ).first()
     if row is None:
-        raise HTTPException(404, f"campaign {campaign_id} has no run of case {case_index} "
-                            f"with method {method}")  # fmt: skip
+        raise HTTPException(
+            404, f"campaign {campaign_id} has no run of case {case_index} with method {method}"
+        )
     return row
 
 
@@ -92,39 +118,63 @@ def _run_path(campaign_id: int, case_index: int, method: str) -> str:
     return f"/api/v1/campaigns/{campaign_id}/cases/{case_index}/runs/{method}"
 
 
-@router.get("/campaigns/{campaign_id}/cases/{case_index}/runs/{method}",
-            response_model=RunOut, responses=NOT_FOUND)  # fmt: skip
-def get_run(campaign_id: deps.CampaignId, case_index: deps.CaseIndex, method: deps.MethodName,
-            eng: deps.EngineDep) -> Any:  # fmt: skip
+@router.get(
+    "/campaigns/{campaign_id}/cases/{case_index}/runs/{method}",
+    response_model=RunOut,
+    responses=NOT_FOUND,
+)
+def get_run(
+    campaign_id: deps.CampaignId,
+    case_index: deps.CaseIndex,
+    method: deps.MethodName,
+    eng: deps.EngineDep,
+) -> Any:
     """One run: status, attempt, failure reason, MECO summary, method details."""
     r = _run_row(eng, campaign_id, case_index, method)
     done = r.status == RunStatus.DONE.value
     base = _run_path(campaign_id, case_index, method)
-    return deps.finite({
-        "campaign_id": r.campaign_id, "case_index": r.case_index, "method": r.method,
-        "status": r.status, "attempt": r.attempt, "failure_reason": r.failure_reason,
-        "wall_time_s": r.wall_time_s, "started_at": deps.utc(r.started_at),
-        "finished_at": deps.utc(r.finished_at),
-        "summary": {c: getattr(r, c) for c in SUMMARY_COLUMNS} if done else None,
-        "details": r.details,
-        "links": {"self": base, "trajectory": f"{base}/trajectory.mcap" if done else None},
-    })  # fmt: skip
+    return deps.finite(
+        {
+            "campaign_id": r.campaign_id,
+            "case_index": r.case_index,
+            "method": r.method,
+            "status": r.status,
+            "attempt": r.attempt,
+            "failure_reason": r.failure_reason,
+            "wall_time_s": r.wall_time_s,
+            "started_at": deps.utc(r.started_at),
+            "finished_at": deps.utc(r.finished_at),
+            "summary": {c: getattr(r, c) for c in SUMMARY_COLUMNS} if done else None,
+            "details": r.details,
+            "links": {"self": base, "trajectory": f"{base}/trajectory.mcap" if done else None},
+        }
+    )
 
 
 @router.get(
     "/campaigns/{campaign_id}/cases/{case_index}/runs/{method}/trajectory.mcap",
     response_class=FileResponse,
-    responses=NOT_FOUND | {200: {"content": {"application/octet-stream": {}},
-                                 "description": "the run's MCAP log (Foxglove opens it)"}},
-)  # fmt: skip
-def get_trajectory(campaign_id: deps.CampaignId, case_index: deps.CaseIndex,
-                   method: deps.MethodName, eng: deps.EngineDep,
-                   st: deps.SettingsDep) -> FileResponse:  # fmt: skip
+    responses=NOT_FOUND
+    | {
+        200: {
+            "content": {"application/octet-stream": {}},
+            "description": "the run's MCAP log (Foxglove opens it)",
+        }
+    },
+)
+def get_trajectory(
+    campaign_id: deps.CampaignId,
+    case_index: deps.CaseIndex,
+    method: deps.MethodName,
+    eng: deps.EngineDep,
+    st: deps.SettingsDep,
+) -> FileResponse:
     """The run's MCAP log, streamed from the data directory."""
     r = _run_row(eng, campaign_id, case_index, method)
     if r.status != RunStatus.DONE.value or not r.mcap_path:
-        raise HTTPException(404, f"run of case {case_index} with {method} is {r.status}: "
-                            "no trajectory yet")  # fmt: skip
+        raise HTTPException(
+            404, f"run of case {case_index} with {method} is {r.status}: no trajectory yet"
+        )
     rel = mcap_relpath(r.campaign_id, r.case_index, r.method, r.attempt)  # stored ids only
     root = Path(st.data_dir).resolve()
     path = (root / rel).resolve()

@@ -25,8 +25,7 @@ class ExtendIn(BaseModel):
     cases: int = Field(ge=1, le=deps.MAX_ID, description="cases to add: k = n .. n + cases - 1")
 
 
-@router.get("/campaigns/{campaign_id}/verdicts", response_model=VerdictsOut,
-            responses=NOT_FOUND)  # fmt: skip
+@router.get("/campaigns/{campaign_id}/verdicts", response_model=VerdictsOut, responses=NOT_FOUND)
 def verdicts(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> VerdictsOut:
     """Per requirement and method: passes, failures, not run, the estimate, the one-sided
     Clopper-Pearson bounds, the verdict (met / not met / undecided) and the further cases that
@@ -35,8 +34,9 @@ def verdicts(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> VerdictsOut:
     return campaign_verdicts(eng, campaign_id)
 
 
-@router.get("/campaigns/{campaign_id}/sensitivity", response_model=SensitivityOut,
-            responses=NOT_FOUND)  # fmt: skip
+@router.get(
+    "/campaigns/{campaign_id}/sensitivity", response_model=SensitivityOut, responses=NOT_FOUND
+)
 def sensitivity(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> SensitivityOut:
     """Per method and outcome, SALib's delta (with its interval) and PAWN indices and the
     Spearman correlation of each dispersed variable; the failure attribution and worst runs.
@@ -46,11 +46,13 @@ def sensitivity(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> Sensitivit
 
 
 @router.post(
-    "/campaigns/{campaign_id}/extend", response_model=CampaignOut,
+    "/campaigns/{campaign_id}/extend",
+    response_model=CampaignOut,
     responses=NOT_FOUND | {422: {"model": ErrorOut, "description": "cannot be extended"}},
-)  # fmt: skip
-def extend(campaign_id: deps.CampaignId, body: ExtendIn, eng: deps.EngineDep,
-           st: deps.SettingsDep) -> Any:  # fmt: skip
+)
+def extend(
+    campaign_id: deps.CampaignId, body: ExtendIn, eng: deps.EngineDep, st: deps.SettingsDep
+) -> Any:
     """Add `cases` cases (the draws a campaign created that large would have) and queue their
     runs. Refused (422) for surveys, Latin hypercube sampling, cancelled campaigns and past
     ASCENT_MAX_CASES."""

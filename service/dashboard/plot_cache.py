@@ -25,9 +25,10 @@ def plot_version(engine: Engine, campaign_id: int) -> str:
     """'<finished runs>-<latest finish time>': changes whenever a run reaches a final status."""
     with engine.connect() as conn:
         n, last = conn.execute(
-            sa.select(sa.func.count(), sa.func.max(Run.finished_at))
-            .where(Run.campaign_id == campaign_id, Run.status.in_(_FINISHED))
-        ).one()  # fmt: skip
+            sa.select(sa.func.count(), sa.func.max(Run.finished_at)).where(
+                Run.campaign_id == campaign_id, Run.status.in_(_FINISHED)
+            )
+        ).one()
     return f"{n}-{last.isoformat() if last else 'none'}"
 
 
@@ -48,8 +49,15 @@ class PlotCache:
                 self._pngs.move_to_end(key)
             return png
 
-    def png(self, engine: Engine, campaign_id: int, name: str, version: str, data_dir: Path,
-            methods: list[str]) -> bytes:  # fmt: skip
+    def png(
+        self,
+        engine: Engine,
+        campaign_id: int,
+        name: str,
+        version: str,
+        data_dir: Path,
+        methods: list[str],
+    ) -> bytes:
         """The plot at `version` (from `plot_version`), drawn if not cached; NoPlotData when
         there is nothing to draw yet."""
         key = (str(engine.url), campaign_id, name, version)

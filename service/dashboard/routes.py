@@ -26,8 +26,13 @@ from service.verdict_plots import (
 from worker.methods import METHODS
 
 STATIC_DIR = Path(__file__).resolve().parent / "static"
-_MEDIA_TYPES = {".html": "text/html", ".js": "text/javascript", ".css": "text/css",
-                ".png": "image/png", ".svg": "image/svg+xml"}  # fmt: skip
+_MEDIA_TYPES = {
+    ".html": "text/html",
+    ".js": "text/javascript",
+    ".css": "text/css",
+    ".png": "image/png",
+    ".svg": "image/svg+xml",
+}
 STATIC_FILES = {p.name: p for p in STATIC_DIR.iterdir() if p.suffix in _MEDIA_TYPES}
 _PAGE_HEADERS = {"Cache-Control": "no-cache"}  # revalidated: a new release shows at once
 
@@ -36,8 +41,9 @@ plot_cache = PlotCache()
 
 
 def _page(name: str, status_code: int = 200) -> FileResponse:
-    return FileResponse(STATIC_FILES[name], status_code=status_code, media_type="text/html",
-                        headers=_PAGE_HEADERS)  # fmt: skip
+    return FileResponse(
+        STATIC_FILES[name], status_code=status_code, media_type="text/html", headers=_PAGE_HEADERS
+    )
 
 
 @router.get("/", include_in_schema=False)
@@ -65,19 +71,23 @@ def static_file(name: str) -> FileResponse:
 @router.get("/api/v1/methods", tags=["campaigns"])
 def list_methods() -> dict[str, list[dict[str, str]]]:
     """The methods a campaign can fly, with the first line of each one's description."""
-    return {"methods": [
-        {"name": name, "description": next(iter((inspect.getdoc(fn) or "").splitlines()), "")}
-        for name, fn in sorted(METHODS.items())
-    ]}  # fmt: skip
+    return {
+        "methods": [
+            {"name": name, "description": next(iter((inspect.getdoc(fn) or "").splitlines()), "")}
+            for name, fn in sorted(METHODS.items())
+        ]
+    }
 
 
 @router.get(
     "/api/v1/campaigns/{campaign_id}/plots/{name}.png",
     tags=["campaigns"],
     response_class=Response,
-    responses={200: {"content": {"image/png": {}}, "description": "the plot as PNG"},
-               404: {"description": "unknown campaign or plot name, or nothing to plot yet"}},
-)  # fmt: skip
+    responses={
+        200: {"content": {"image/png": {}}, "description": "the plot as PNG"},
+        404: {"description": "unknown campaign or plot name, or nothing to plot yet"},
+    },
+)
 def campaign_plot(
     campaign_id: CampaignId,
     name: str,
@@ -107,8 +117,9 @@ def campaign_plot(
     return Response(png, media_type="image/png", headers=headers)
 
 
-def _verdict_plot(eng: EngineDep, campaign_id: int, name: str,
-                  if_none_match: str | None) -> Response:  # fmt: skip
+def _verdict_plot(
+    eng: EngineDep, campaign_id: int, name: str, if_none_match: str | None
+) -> Response:
     etag = f'"{campaign_id}-{name}-{runs_version(eng, campaign_id)}"'
     headers = {"ETag": etag, "Cache-Control": "no-cache"}
     if if_none_match == etag:

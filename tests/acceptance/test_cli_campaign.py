@@ -12,16 +12,32 @@ def run(*args, tmp_path, timeout=900):
 
 
 def store_args(tmp_path):
-    return ["--db", f"sqlite:///{tmp_path / 'data' / 'ascent.db'}", "--data-dir",
-            str(tmp_path / "data")]  # fmt: skip
+    return [
+        "--db",
+        f"sqlite:///{tmp_path / 'data' / 'ascent.db'}",
+        "--data-dir",
+        str(tmp_path / "data"),
+    ]
 
 
 def test_ten_case_campaign_openloop_and_optimize(tmp_path):
     """`campaign run` with openloop + optimize on 10 cases, then list, export-case (read back
     by `ascent fly --case`), rerun of one case, resume of a finished campaign."""
     sa = store_args(tmp_path)
-    rc, out, err = run("campaign", "run", "--cases", "10", "--seed", "3", "--methods",
-                       "openloop,optimize", "--workers", "2", *sa, tmp_path=tmp_path)  # fmt: skip
+    rc, out, err = run(
+        "campaign",
+        "run",
+        "--cases",
+        "10",
+        "--seed",
+        "3",
+        "--methods",
+        "openloop,optimize",
+        "--workers",
+        "2",
+        *sa,
+        tmp_path=tmp_path,
+    )
     assert rc == 0, err
     assert "campaign 1: done" in out
     assert "ETA" in err and "optimize:" in err and "openloop:" in err
@@ -46,22 +62,40 @@ def test_ten_case_campaign_openloop_and_optimize(tmp_path):
     assert rc == 0 and "done" in out and "openloop,optimize" in out
 
     case_file = tmp_path / "case3.json"
-    rc, out, err = run("campaign", "export-case", "1", "--case", "3", "--out", str(case_file),
-                       *sa, tmp_path=tmp_path)  # fmt: skip
+    rc, out, err = run(
+        "campaign",
+        "export-case",
+        "1",
+        "--case",
+        "3",
+        "--out",
+        str(case_file),
+        *sa,
+        tmp_path=tmp_path,
+    )
     assert rc == 0, err
     stored = json.loads(store.rows('SELECT "case" FROM cases WHERE case_index = 3')[0][0])
     assert json.loads(case_file.read_text()) == stored
-    p = cli("fly", "--case", str(case_file), "--json", env=subprocess_env(), module="service.cli",
-            logdir=tmp_path)  # fmt: skip
+    p = cli(
+        "fly",
+        "--case",
+        str(case_file),
+        "--json",
+        env=subprocess_env(),
+        module="service.cli",
+        logdir=tmp_path,
+    )
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0, err
     assert json.loads(out)["end_reason"]
 
-    rc, out, err = run("campaign", "rerun", "1", "--case", "3", "--method", "openloop", *sa,
-                       tmp_path=tmp_path)  # fmt: skip
+    rc, out, err = run(
+        "campaign", "rerun", "1", "--case", "3", "--method", "openloop", *sa, tmp_path=tmp_path
+    )
     assert rc == 0, err
-    stored_w = store.rows("SELECT injected_weight_lb FROM runs WHERE case_index = 3 AND "
-                          "method = 'openloop'")[0][0]  # fmt: skip
+    stored_w = store.rows(
+        "SELECT injected_weight_lb FROM runs WHERE case_index = 3 AND method = 'openloop'"
+    )[0][0]
     assert f"injected {stored_w:.1f} lb" in out  # the re-run reproduces the stored result
 
     rc, out, err = run("campaign", "resume", "1", *sa, tmp_path=tmp_path)
@@ -113,8 +147,9 @@ def test_worker_runs_until_sigterm(tmp_path):
 
     store = Store(tmp_path)
     cid = store.create(cases=4, methods=["openloop"])
-    p = cli("worker", "--workers", "2", *store_args(tmp_path), env=subprocess_env(),
-            logdir=tmp_path)  # fmt: skip
+    p = cli(
+        "worker", "--workers", "2", *store_args(tmp_path), env=subprocess_env(), logdir=tmp_path
+    )
     try:
         wait_for(lambda: all(r.status == "done" for r in store.runs(cid)), 180, every_s=0.5)
         assert p.poll() is None  # still waiting for work

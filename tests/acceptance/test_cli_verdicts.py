@@ -23,8 +23,9 @@ def test_verdict_of_a_queued_campaign_and_user_errors(tmp_path):
     rc, out, err = run("campaign", "verdict", str(cid), "--json", *sa, tmp_path=tmp_path)
     doc = json.loads(out)
     assert doc["n_cases"] == 3 and all(v["not_run"] == 3 for v in doc["verdicts"])
-    rc, out, err = run("campaign", "extend", str(cid), "--cases", "2", "--no-run", *sa,
-                       tmp_path=tmp_path)  # fmt: skip
+    rc, out, err = run(
+        "campaign", "extend", str(cid), "--cases", "2", "--no-run", *sa, tmp_path=tmp_path
+    )
     assert rc == 0 and "extended to 5 cases" in err
     assert store.rows("SELECT n_cases FROM campaigns WHERE id = :c", c=cid)[0][0] == 5
 
@@ -34,13 +35,19 @@ def test_verdict_of_a_queued_campaign_and_user_errors(tmp_path):
         (["campaign", "verdict", "99", *sa], "no campaign 99"),
         (["campaign", "extend", str(lhs), "--cases", "2", *sa], "--cases: campaign 2 uses Latin"),
         (["campaign", "extend", "99", "--cases", "2", *sa], "no campaign 99"),
-        (["campaign", "extend", str(cid), "--cases", "2", "--until-decided", *sa],
-         "--until-decided needs --max-cases"),
-        (["campaign", "run", "--cases", "2", "--requirements", str(bad), *sa],
-         "field 0.column.column"),
-        (["campaign", "run", "--cases", "5", "--until-decided", "--max-cases", "3", *sa],
-         "--max-cases 3: below"),
-    ]  # fmt: skip
+        (
+            ["campaign", "extend", str(cid), "--cases", "2", "--until-decided", *sa],
+            "--until-decided needs --max-cases",
+        ),
+        (
+            ["campaign", "run", "--cases", "2", "--requirements", str(bad), *sa],
+            "field 0.column.column",
+        ),
+        (
+            ["campaign", "run", "--cases", "5", "--until-decided", "--max-cases", "3", *sa],
+            "--max-cases 3: below",
+        ),
+    ]
     for args, text in errors:
         rc, out, err = run(*args, tmp_path=tmp_path, timeout=120)
         assert rc == 2, (args, err)

@@ -48,16 +48,16 @@ BAD_BODIES = [  # (raw JSON body, a field the 422 must name)
     (
         json.dumps(_dispersion("altitude_gd_ft", mean=135000.0, sigma=1e308)).encode(),
         "altitude_gd_ft",
-    ),  # fmt: skip
+    ),
     (json.dumps(fast_body(settings={"alpha_table_deg": [1.0] * 3})).encode(), "alpha_table_deg"),
     (
         json.dumps(fast_body(settings={"alpha_table_deg": [1e308] * 10})).encode(),
         "alpha_table_deg",
-    ),  # fmt: skip
+    ),
     (
         json.dumps(fast_body(settings={"alpha_table_deg": [0.0] * 20_000})).encode(),
         "alpha_table_deg",
-    ),  # a huge array inside the body limit  # fmt: skip
+    ),  # a huge array inside the body limit
     (json.dumps(fast_body(methods=["openloop"] * 20_000)).encode(), "methods"),
     (json.dumps(fast_body(settings={"step_s": 0})).encode(), "step_s"),
     (b'{"cases": 3,', "body"),  # malformed JSON
@@ -131,28 +131,47 @@ def test_unknown_ids_are_404_naming_them(client):
     assert r.status_code == 404 and r.json()["detail"] == "no campaign 17"
 
 
-@pytest.mark.parametrize(("path", "field"), [
-    ("/api/v1/campaigns/1/export?format=xlsx", "format"),
-    ("/api/v1/campaigns/1/export?format=", "format"),
-    ("/api/v1/campaigns?status=paused", "status"),
-    ("/api/v1/campaigns?limit=0", "limit"),
-    ("/api/v1/campaigns?limit=100000", "limit"),
-    ("/api/v1/campaigns?offset=-1", "offset"),
-    ("/api/v1/campaigns/1/cases?method=warp", "method"),
-    ("/api/v1/campaigns/1/cases?status=lost", "status"),
-    ("/api/v1/campaigns/0", "campaign_id"),
-    ("/api/v1/campaigns/99999999999999999999999", "campaign_id"),
-    ("/api/v1/campaigns/1.5", "campaign_id"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("path", "field"),
+    [
+        ("/api/v1/campaigns/1/export?format=xlsx", "format"),
+        ("/api/v1/campaigns/1/export?format=", "format"),
+        ("/api/v1/campaigns?status=paused", "status"),
+        ("/api/v1/campaigns?limit=0", "limit"),
+        ("/api/v1/campaigns?limit=100000", "limit"),
+        ("/api/v1/campaigns?offset=-1", "offset"),
+        ("/api/v1/campaigns/1/cases?method=warp", "method"),
+        ("/api/v1/campaigns/1/cases?status=lost", "status"),
+        ("/api/v1/campaigns/0", "campaign_id"),
+        ("/api/v1/campaigns/99999999999999999999999", "campaign_id"),
+        ("/api/v1/campaigns/1.5", "campaign_id"),
+    ],
+)
 def test_bad_query_and_path_values_are_422_naming_them(client, path, field):
     assert client.post(SUBMIT, json=fast_body()).status_code == 201
     r = client.get(path)
     assert r.status_code == 422 and field in _fields(r), (path, r.text)
 
 
-TRICKS = ["..", "%2e%2e", "..%2F..%2Fetc%2Fpasswd", "%2Fetc%2Fpasswd", "%00", "1%00",
-          "openloop%00", "openloop%2F..%2F..", "%2e%2e%2f%2e%2e%2fascent.db", "~", "-1",
-          "1e3", "0x1", "%252e%252e", "C:%5Cwindows", "ascent.db", "..%5C..%5C"]  # fmt: skip
+TRICKS = [
+    "..",
+    "%2e%2e",
+    "..%2F..%2Fetc%2Fpasswd",
+    "%2Fetc%2Fpasswd",
+    "%00",
+    "1%00",
+    "openloop%00",
+    "openloop%2F..%2F..",
+    "%2e%2e%2f%2e%2e%2fascent.db",
+    "~",
+    "-1",
+    "1e3",
+    "0x1",
+    "%252e%252e",
+    "C:%5Cwindows",
+    "ascent.db",
+    "..%5C..%5C",
+]
 
 
 def test_path_tricks_in_every_id_of_the_download_routes_are_404_or_422(client):

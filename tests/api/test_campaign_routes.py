@@ -33,8 +33,16 @@ def test_submit_overrides_the_thesis_preset(client):
     named = client.post("/api/v1/campaigns", json=fast_body(name="mine")).json()["links"]["self"]
     assert client.get(named).json()["name"] == "mine"
     assert camp["status"] == "queued" and camp["n_cases"] == 4
-    assert camp["counts"] == {"openloop": {"queued": 4, "running": 0, "done": 0, "failed": 0,
-                                           "timeout": 0, "cancelled": 0}}  # fmt: skip
+    assert camp["counts"] == {
+        "openloop": {
+            "queued": 4,
+            "running": 0,
+            "done": 0,
+            "failed": 0,
+            "timeout": 0,
+            "cancelled": 0,
+        }
+    }
     assert camp["progress"]["eta_s"] is None and camp["progress"]["fraction"] == 0.0
     presets = client.get("/api/v1/presets").json()
     assert presets["thesis"]["cases"] == 500
@@ -49,11 +57,22 @@ def test_cases_paging_and_filters(client):
     item = page["items"][0]
     assert set(item["draws"]) == set(DRAW_COLUMNS) and item["draws"]["altitude_gd_ft"] > 0
     assert item["runs"]["openloop"] == {
-        "status": "queued", "attempt": 0, "failure_reason": None, "end_reason": None,
-        "injected_weight_lb": None, "perigee_altitude_nmi": None, "apogee_altitude_nmi": None,
-        "in_target_box": None, "wall_time_s": None}  # fmt: skip
+        "status": "queued",
+        "attempt": 0,
+        "failure_reason": None,
+        "end_reason": None,
+        "injected_weight_lb": None,
+        "perigee_altitude_nmi": None,
+        "apogee_altitude_nmi": None,
+        "in_target_box": None,
+        "wall_time_s": None,
+    }
     assert client.get(f"/api/v1/campaigns/{cid}/cases", params={"status": "done"}).json() == {
-        "items": [], "total": 0, "limit": 50, "offset": 0}  # fmt: skip
+        "items": [],
+        "total": 0,
+        "limit": 50,
+        "offset": 0,
+    }
     by_method = client.get(f"/api/v1/campaigns/{cid}/cases", params={"method": "pc"}).json()
     assert by_method["total"] == 0  # a known method this campaign does not fly
     run = client.get(f"/api/v1/campaigns/{cid}/cases/2/runs/openloop").json()

@@ -85,18 +85,26 @@ def _exercise(srv: AscentServer, tmp_path) -> None:
         assert camp["status"] == "done", camp
         assert camp["counts"]["openloop"]["done"] == CASES
         assert camp["progress"] | {"elapsed_s": 0} == {
-            "runs_total": CASES, "runs_finished": CASES, "fraction": 1.0, "eta_s": 0.0,
-            "elapsed_s": 0}  # fmt: skip
+            "runs_total": CASES,
+            "runs_finished": CASES,
+            "fraction": 1.0,
+            "eta_s": 0.0,
+            "elapsed_s": 0,
+        }
         assert camp["timings"]["openloop"]["mean_wall_time_s"] > 0
 
         cases = {
             x["case_index"]: x for x in c.get(f"/api/v1/campaigns/{cid}/cases").json()["items"]
         }
         assert sorted(cases) == list(range(CASES))
-        runs = {k: c.get(f"/api/v1/campaigns/{cid}/cases/{k}/runs/openloop").json()
-                for k in range(CASES)}  # fmt: skip
-        assert all(r["status"] == "done" and r["summary"]["injected_weight_lb"] > 40_000
-                   for r in runs.values()), runs  # fmt: skip
+        runs = {
+            k: c.get(f"/api/v1/campaigns/{cid}/cases/{k}/runs/openloop").json()
+            for k in range(CASES)
+        }
+        assert all(
+            r["status"] == "done" and r["summary"]["injected_weight_lb"] > 40_000
+            for r in runs.values()
+        ), runs
         for k, r in runs.items():
             brief = cases[k]["runs"]["openloop"]
             assert (brief["status"], brief["attempt"], brief["failure_reason"]) == ("done", 1, None)

@@ -35,15 +35,23 @@ class Submits:
 
 def _submitter(url: str, keys: list[str], s: Submits) -> None:
     for key in keys:
-        body = fast_body(cases=CASES, seed=int(key.rsplit("-", 1)[1]), name=key,
-                         settings=fast_body()["settings"] | {"step_s": 5.0})  # fmt: skip
+        body = fast_body(
+            cases=CASES,
+            seed=int(key.rsplit("-", 1)[1]),
+            name=key,
+            settings=fast_body()["settings"] | {"step_s": 5.0},
+        )
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
             with s.lock:
                 s.in_flight += 1
             try:
-                r = httpx.post(url + "/api/v1/campaigns", json=body, timeout=10.0,
-                               headers={"Idempotency-Key": key})  # fmt: skip
+                r = httpx.post(
+                    url + "/api/v1/campaigns",
+                    json=body,
+                    timeout=10.0,
+                    headers={"Idempotency-Key": key},
+                )
             except httpx.ConnectError:
                 s.refused += 1
                 time.sleep(0.02)
@@ -81,9 +89,11 @@ def _submit_under_kills(srv: AscentServer, kills: int, clients: int, per_client:
         srv.start()
     for t in threads:
         t.join(timeout=180)
-    print(f"R3: {done_kills} kills; {len(s.acked)} campaigns acknowledged ({s.replays} on a "
-          f"retry that found the cut attempt's campaign); {s.cut} requests cut, {s.refused} "
-          "refused while down")  # fmt: skip
+    print(
+        f"R3: {done_kills} kills; {len(s.acked)} campaigns acknowledged ({s.replays} on a "
+        f"retry that found the cut attempt's campaign); {s.cut} requests cut, {s.refused} "
+        "refused while down"
+    )
     assert not s.errors, s.errors
     assert done_kills == kills, f"the submits ended after {done_kills} kills"
     assert set(s.acked) == {k for ks in keys for k in ks}

@@ -19,10 +19,19 @@ TOKEN = "tok-in-url-5f1c2e9a7b"
 
 
 def test_non_loopback_bind_without_token_is_refused(tmp_path):
-    args = [sys.executable, "-m", "service.cli", "serve", "--host", "0.0.0.0", "--port",
-            str(free_port()), "--data-dir", str(tmp_path / "data")]  # fmt: skip
-    p = subprocess.run(args, cwd=REPO, env=server_env(), capture_output=True, text=True,
-                       timeout=60)  # fmt: skip
+    args = [
+        sys.executable,
+        "-m",
+        "service.cli",
+        "serve",
+        "--host",
+        "0.0.0.0",
+        "--port",
+        str(free_port()),
+        "--data-dir",
+        str(tmp_path / "data"),
+    ]
+    p = subprocess.run(args, cwd=REPO, env=server_env(), capture_output=True, text=True, timeout=60)
     assert p.returncode == 2, p.stderr
     assert "refusing to serve on 0.0.0.0" in p.stderr and "ASCENT_API_TOKEN" in p.stderr
     assert "--insecure-no-token" in p.stderr and "Traceback" not in p.stderr
@@ -32,12 +41,29 @@ def test_non_loopback_bind_without_token_is_refused(tmp_path):
 
 def test_insecure_no_token_serves_and_says_so_loudly(tmp_path):
     port = free_port()
-    args = [sys.executable, "-m", "service.cli", "serve", "--host", "0.0.0.0", "--port",
-            str(port), "--data-dir", str(tmp_path / "data"), "--insecure-no-token"]  # fmt: skip
+    args = [
+        sys.executable,
+        "-m",
+        "service.cli",
+        "serve",
+        "--host",
+        "0.0.0.0",
+        "--port",
+        str(port),
+        "--data-dir",
+        str(tmp_path / "data"),
+        "--insecure-no-token",
+    ]
     err = tmp_path / "err"
     with open(err, "w") as f:
-        proc = subprocess.Popen(args, cwd=REPO, env=server_env(), stderr=f,
-                                stdout=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+        proc = subprocess.Popen(
+            args,
+            cwd=REPO,
+            env=server_env(),
+            stderr=f,
+            stdout=subprocess.DEVNULL,
+            start_new_session=True,
+        )
     try:
         t_end = time.monotonic() + 90
         while True:

@@ -30,8 +30,12 @@ def test_no_server_error_on_generated_requests(tmp_path):
 
 def _fuzz(op: schemathesis.APIOperation, mode: GenerationMode, calls: dict[str, int]) -> None:
     @given(case=op.as_strategy(generation_mode=mode))
-    @settings(max_examples=MAX_EXAMPLES, deadline=None, database=None,
-              suppress_health_check=list(HealthCheck))  # fmt: skip
+    @settings(
+        max_examples=MAX_EXAMPLES,
+        deadline=None,
+        database=None,
+        suppress_health_check=list(HealthCheck),
+    )
     def run(case: schemathesis.Case) -> None:
         case.call_and_validate(checks=[not_a_server_error], timeout=60)
         calls[op.label] = calls.get(op.label, 0) + 1

@@ -16,9 +16,16 @@ from typing import Any
 from playwright.sync_api import Browser, Page, sync_playwright
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                 "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync"]  # fmt: skip
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 FINAL = ("done", "failed", "cancelled")
 
 
@@ -79,12 +86,14 @@ def wait_plots_loaded(page: Page, timeout_s: float = 60.0) -> list[dict[str, Any
                && !i.hidden && i.complete && i.naturalWidth > 0; })""",
         timeout=timeout_s * 1000,
     )
-    return list(page.evaluate(
-        """() => [...document.querySelectorAll('#plots figure')].map((f) => ({
+    return list(
+        page.evaluate(
+            """() => [...document.querySelectorAll('#plots figure')].map((f) => ({
              name: f.dataset.plot, src: f.querySelector('img').src,
              width: f.querySelector('img').naturalWidth,
              height: f.querySelector('img').naturalHeight}))"""
-    ))  # fmt: skip
+        )
+    )
 
 
 def wait_verdict_panels(page: Page, timeout_s: float = 120.0) -> list[dict[str, Any]]:
@@ -98,8 +107,10 @@ def wait_verdict_panels(page: Page, timeout_s: float = 120.0) -> list[dict[str, 
                && !i.hidden && i.complete && i.naturalWidth > 0; })""",
         timeout=timeout_s * 1000,
     )
-    return list(page.evaluate(
-        """() => [...document.querySelectorAll('figure[data-vplot]')].map((f) => ({
+    return list(
+        page.evaluate(
+            """() => [...document.querySelectorAll('figure[data-vplot]')].map((f) => ({
              name: f.dataset.vplot, src: f.querySelector('img').src,
              width: f.querySelector('img').naturalWidth}))"""
-    ))  # fmt: skip
+        )
+    )

@@ -43,8 +43,11 @@ def main() -> int:
         AscentServer(Path(tmp), with_worker=True, workers=args.workers) as srv,
     ):
         page = browser.new_page(viewport={"width": args.width_px, "height": 1000})
-        fields = {"name": f"thesis preset, {args.cases} cases", "cases": args.cases,
-                  "seed": args.seed}  # fmt: skip
+        fields = {
+            "name": f"thesis preset, {args.cases} cases",
+            "cases": args.cases,
+            "seed": args.seed,
+        }
         t0 = time.perf_counter()
         cid = campaign_from_form(page, srv.url, fields=fields, methods=args.methods.split(","))
         status = wait_finished(page, args.timeout_s)
@@ -54,8 +57,10 @@ def main() -> int:
         page.wait_for_timeout(500)
         args.out.parent.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(args.out), full_page=True)
-    print(f"campaign {cid}: {status}, {args.cases} cases x {args.methods} in {wall_s:.0f} s "
-          f"with {args.workers} workers; screenshot {args.out}")  # fmt: skip
+    print(
+        f"campaign {cid}: {status}, {args.cases} cases x {args.methods} in {wall_s:.0f} s "
+        f"with {args.workers} workers; screenshot {args.out}"
+    )
     return 0 if status == "done" else 1
 
 

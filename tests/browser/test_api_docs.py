@@ -36,8 +36,9 @@ def test_swagger_ui_lists_the_routes_offline(server):
         page, blocked = _offline_page(browser, server.url)
         page.goto(f"{server.url}/api/v1/docs")
         page.wait_for_selector(".opblock-summary-path", timeout=60_000)
-        paths = page.eval_on_selector_all(".opblock-summary-path",
-                                          "els => els.map(e => e.textContent.trim())")  # fmt: skip
+        paths = page.eval_on_selector_all(
+            ".opblock-summary-path", "els => els.map(e => e.textContent.trim())"
+        )
         paths = [p.replace("\u200b", "") for p in paths]
         for p in ROUTES:
             assert f"/api/v1{p}" in paths, (p, paths)

@@ -28,8 +28,13 @@ PLOTS = {"profiles", "weights", "apsides", "dispersions"}
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    with AscentServer(tmp_path_factory.mktemp("dash"), with_worker=True, workers=2, token=TOKEN,
-                      ASCENT_ENABLE_FAULT_METHODS="1") as srv:  # fmt: skip
+    with AscentServer(
+        tmp_path_factory.mktemp("dash"),
+        with_worker=True,
+        workers=2,
+        token=TOKEN,
+        ASCENT_ENABLE_FAULT_METHODS="1",
+    ) as srv:
         yield srv
 
 
@@ -52,8 +57,13 @@ def page(browser, server):
 
 
 def test_campaign_from_form_runs_to_done_with_table_plots_and_mcap(page, server, tmp_path):
-    definition = {"name": "browser", "cases": CASES, "seed": 5, "methods": ["openloop"],
-                  "settings": FAST_SETTINGS}  # fmt: skip
+    definition = {
+        "name": "browser",
+        "cases": CASES,
+        "seed": 5,
+        "methods": ["openloop"],
+        "settings": FAST_SETTINGS,
+    }
     cid = campaign_from_form(page, server.url, definition=definition)
     assert wait_finished(page, timeout_s=300) == "done"
 
@@ -109,8 +119,13 @@ def test_campaign_from_form_runs_to_done_with_table_plots_and_mcap(page, server,
 
 
 def test_failed_runs_show_their_reason(page, server):
-    definition = {"name": "failing", "cases": 3, "methods": ["openloop", "fault_raise"],
-                  "settings": FAST_SETTINGS, "max_attempts": 1}  # fmt: skip
+    definition = {
+        "name": "failing",
+        "cases": 3,
+        "methods": ["openloop", "fault_raise"],
+        "settings": FAST_SETTINGS,
+        "max_attempts": 1,
+    }
     campaign_from_form(page, server.url, definition=definition)
     assert wait_finished(page, timeout_s=300) in ("done", "failed")
     page.wait_for_selector("#failures-card:not([hidden])")
@@ -132,8 +147,7 @@ def test_failed_runs_show_their_reason(page, server):
 
 
 def test_cancel_from_the_campaign_page(page, server):
-    definition = {"name": "slow", "cases": 8, "methods": ["fault_slow"],
-                  "settings": FAST_SETTINGS}  # fmt: skip
+    definition = {"name": "slow", "cases": 8, "methods": ["fault_slow"], "settings": FAST_SETTINGS}
     cid = campaign_from_form(page, server.url, definition=definition)
     page.on("dialog", lambda d: d.accept())  # the "Cancel campaign N?" confirmation
     page.click("#c-cancel")
@@ -173,8 +187,10 @@ def test_plot_routes(server):
             time.sleep(0.1)
         r = c.get(f"/api/v1/campaigns/{cid}/plots/dispersions.png")  # draws exist now
         assert r.status_code == 200 and r.content[:8] == b"\x89PNG\r\n\x1a\n"
-        again = c.get(f"/api/v1/campaigns/{cid}/plots/dispersions.png",
-                      headers={"If-None-Match": r.headers["etag"]})  # fmt: skip
+        again = c.get(
+            f"/api/v1/campaigns/{cid}/plots/dispersions.png",
+            headers={"If-None-Match": r.headers["etag"]},
+        )
         assert again.status_code in (200, 304)  # 200 only if a run finished in between
         noauth = httpx.get(f"{server.url}/api/v1/campaigns/{cid}/plots/dispersions.png")
         assert noauth.status_code == 401
@@ -196,10 +212,16 @@ def test_double_submit_makes_one_campaign(page, server):
     page.goto(f"{server.url}/")
     page.wait_for_selector("#f-methods input")
     page.click("#advanced summary")
-    page.fill("#f-json", json.dumps({"name": "twice", "cases": 1, "methods": ["openloop"],
-                                     "settings": FAST_SETTINGS}))  # fmt: skip
-    page.evaluate("() => { const f = document.getElementById('submit-form');"
-                  " f.requestSubmit(); f.requestSubmit(); }")  # fmt: skip
+    page.fill(
+        "#f-json",
+        json.dumps(
+            {"name": "twice", "cases": 1, "methods": ["openloop"], "settings": FAST_SETTINGS}
+        ),
+    )
+    page.evaluate(
+        "() => { const f = document.getElementById('submit-form');"
+        " f.requestSubmit(); f.requestSubmit(); }"
+    )
     page.wait_for_url(f"{server.url}/campaigns/*")
     page.wait_for_timeout(1000)  # the second answer too
     after = httpx.get(f"{server.url}/api/v1/campaigns", headers=server.headers).json()

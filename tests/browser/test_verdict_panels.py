@@ -12,11 +12,25 @@ from servers import AscentServer
 CASES = 30  # the fewest that give SALib's delta
 REQUIREMENTS = [
     {"kind": "in_target_box"},  # open loop never lands in the 0.01 nmi box: not met
-    {"kind": "column", "column": "wall_time_s", "op": ">=", "value": 0.0, "probability": 0.9,
-     "confidence": 0.95, "name": "any wall time"},  # 30 of 30 pass: 29 show it: met
-    {"kind": "column", "column": "wall_time_s", "op": ">=", "value": 0.0, "probability": 0.99,
-     "confidence": 0.9, "name": "any wall time, 99%"},  # needs 230 clean cases: undecided
-]  # fmt: skip
+    {
+        "kind": "column",
+        "column": "wall_time_s",
+        "op": ">=",
+        "value": 0.0,
+        "probability": 0.9,
+        "confidence": 0.95,
+        "name": "any wall time",
+    },  # 30 of 30 pass: 29 show it: met
+    {
+        "kind": "column",
+        "column": "wall_time_s",
+        "op": ">=",
+        "value": 0.0,
+        "probability": 0.99,
+        "confidence": 0.9,
+        "name": "any wall time, 99%",
+    },  # needs 230 clean cases: undecided
+]
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +44,14 @@ def test_verdict_panels(server, tmp_path):
         page = browser.new_page(viewport={"width": 1400, "height": 1000})
         errors: list[str] = []
         page.on("pageerror", lambda e: errors.append(str(e)))
-        definition = {"name": "verdicts", "cases": CASES, "seed": 3, "methods": ["openloop"],
-                      "settings": FAST_SETTINGS, "requirements": REQUIREMENTS}  # fmt: skip
+        definition = {
+            "name": "verdicts",
+            "cases": CASES,
+            "seed": 3,
+            "methods": ["openloop"],
+            "settings": FAST_SETTINGS,
+            "requirements": REQUIREMENTS,
+        }
         cid = campaign_from_form(page, server.url, definition=definition)
         assert wait_finished(page, timeout_s=600) == "done"
         plots = wait_verdict_panels(page)

@@ -13,7 +13,7 @@ from typing import Any
 import pytest
 import sqlalchemy as sa
 
-from sim_core import constants as C
+from sim_core.models import constants as C
 from worker.campaign import make_definition
 from worker.db import make_engine, upgrade_schema
 from worker.engine import create_campaign
@@ -27,9 +27,19 @@ FAST_SETTINGS = {
     "alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),
     "meco_velocity_fps": C.MECO_VELOCITY_NOMINAL_FPS,
 }
-SUMMARY = ("status", "end_reason", "meco_time_s", "injected_weight_lb", "propellant_fraction",
-           "perigee_altitude_nmi", "apogee_altitude_nmi", "altitude_gd_ft",
-           "flight_path_i_deg", "velocity_i_fps", "in_target_box")  # fmt: skip
+SUMMARY = (
+    "status",
+    "end_reason",
+    "meco_time_s",
+    "injected_weight_lb",
+    "propellant_fraction",
+    "perigee_altitude_nmi",
+    "apogee_altitude_nmi",
+    "altitude_gd_ft",
+    "flight_path_i_deg",
+    "velocity_i_fps",
+    "in_target_box",
+)
 
 
 class Store:
@@ -45,16 +55,18 @@ class Store:
 
     def create(self, cases: int, methods: list[str], seed: int = 7, **kw: Any) -> int:
         kw.setdefault("settings", FAST_SETTINGS)
-        return create_campaign(self.engine, make_definition(cases=cases, methods=methods,
-                                                            seed=seed, **kw))  # fmt: skip
+        return create_campaign(
+            self.engine, make_definition(cases=cases, methods=methods, seed=seed, **kw)
+        )
 
     def rows(self, sql: str, **params: Any) -> list[Any]:
         with self.engine.begin() as conn:
             return list(conn.execute(sa.text(sql), params).all())
 
     def runs(self, cid: int) -> list[Any]:
-        return self.rows("SELECT * FROM runs WHERE campaign_id = :c ORDER BY case_index, method",
-                         c=cid)  # fmt: skip
+        return self.rows(
+            "SELECT * FROM runs WHERE campaign_id = :c ORDER BY case_index, method", c=cid
+        )
 
     def results(self, cid: int) -> dict[tuple[int, str], tuple[Any, ...]]:
         cols = ", ".join(SUMMARY)
@@ -69,11 +81,16 @@ class Store:
         def parse(v: Any) -> Any:
             return json.loads(v) if isinstance(v, str) else v
 
-        return [tuple(parse(x) for x in r) for r in self.rows(
-            "SELECT case_index, altitude_gd_ft, velocity_r_fps, flight_path_r_deg, "
-            "thrust_multiplier, cd_multiplier, cl_multiplier, cm_multiplier, "
-            "density_deviation_at_100kft_pct, wind_speed_max_fps, draws, \"case\" FROM cases "
-            "WHERE campaign_id = :c ORDER BY case_index", c=cid)]  # fmt: skip
+        return [
+            tuple(parse(x) for x in r)
+            for r in self.rows(
+                "SELECT case_index, altitude_gd_ft, velocity_r_fps, flight_path_r_deg, "
+                "thrust_multiplier, cd_multiplier, cl_multiplier, cm_multiplier, "
+                'density_deviation_at_100kft_pct, wind_speed_max_fps, draws, "case" FROM cases '
+                "WHERE campaign_id = :c ORDER BY case_index",
+                c=cid,
+            )
+        ]
 
     def check_invariants(self, cid: int, all_done: bool = False) -> None:
         """No result row without its file, no row pointing at a missing file, every file of a
@@ -107,11 +124,15 @@ def mcap_payload(path: Path) -> tuple[Any, ...]:
 
     with open(path, "rb") as f:
         reader = make_reader(f)
-        messages = tuple((ch.topic, m.log_time, m.data)
-                         for _, ch, m in reader.iter_messages(log_time_order=True))  # fmt: skip
-        meta = tuple(sorted((m.name, tuple(sorted((k, v) for k, v in m.metadata.items()
-                                                  if k != "wall_time_s")))
-                            for m in reader.iter_metadata()))  # fmt: skip
+        messages = tuple(
+            (ch.topic, m.log_time, m.data) for _, ch, m in reader.iter_messages(log_time_order=True)
+        )
+        meta = tuple(
+            sorted(
+                (m.name, tuple(sorted((k, v) for k, v in m.metadata.items() if k != "wall_time_s")))
+                for m in reader.iter_metadata()
+            )
+        )
     return messages, meta
 
 
@@ -138,23 +159,41 @@ class Proc(subprocess.Popen):  # type: ignore[type-arg]
 _counter = [0]
 
 
-def cli(*args: str, env: dict[str, str] | None = None, module: str = "service.cli",
-        logdir: Path | None = None) -> Proc:  # fmt: skip
+def cli(
+    *args: str,
+    env: dict[str, str] | None = None,
+    module: str = "service.cli",
+    logdir: Path | None = None,
+) -> Proc:
     """`ascent <args>` (the campaign commands) as a subprocess in its own session."""
     _counter[0] += 1
     logdir = logdir or Path(os.environ.get("TMPDIR", "/tmp"))
     base = logdir / f"ascent-test-{os.getpid()}-{_counter[0]}"
     out_path, err_path = base.with_suffix(".out"), base.with_suffix(".err")
     with open(out_path, "w") as out, open(err_path, "w") as err:
-        p = Proc([sys.executable, "-m", module, *args], cwd=REPO, env=env or subprocess_env(),
-                 stdout=out, stderr=err, text=True, start_new_session=True)  # fmt: skip
+        p = Proc(
+            [sys.executable, "-m", module, *args],
+            cwd=REPO,
+            env=env or subprocess_env(),
+            stdout=out,
+            stderr=err,
+            text=True,
+            start_new_session=True,
+        )
     p.out_path, p.err_path = out_path, err_path
     return p
 
 
 def worker_proc(store: Store, workers: int = 2, once: bool = True, **env: str) -> Proc:
-    args = ["worker", "--workers", str(workers), "--db", store.url, "--data-dir",
-            str(store.data_dir)]  # fmt: skip
+    args = [
+        "worker",
+        "--workers",
+        str(workers),
+        "--db",
+        store.url,
+        "--data-dir",
+        str(store.data_dir),
+    ]
     if once:
         args.append("--once")
     return cli(*args, env=subprocess_env(**env), logdir=store.data_dir.parent)

@@ -79,15 +79,25 @@ def test_case_limit_from_settings(monkeypatch):
 def test_thesis_preset():
     d = make_definition("thesis")
     assert d.cases == 500 and d.max_attempts == 3
-    assert d.methods == ["optimize", "pc", "pc-optimal", "openloop", "nn", "nn-thesis",
-                         "peg-delayed"]  # fmt: skip
+    assert d.methods == [
+        "optimize",
+        "pc",
+        "pc-optimal",
+        "openloop",
+        "nn",
+        "nn-thesis",
+        "peg-delayed",
+    ]
 
 
 def test_r4_poison_cases_fail_with_reason_others_finish(store):
     """R4: raising, segfaulting and memory-exhausting methods are failed after max_attempts
     with their reason; the open-loop runs of the same cases all finish."""
-    cid = store.create(cases=3, methods=["openloop", "fault_raise", "fault_segfault",
-                                         "fault_memory"], max_attempts=3)  # fmt: skip
+    cid = store.create(
+        cases=3,
+        methods=["openloop", "fault_raise", "fault_segfault", "fault_memory"],
+        max_attempts=3,
+    )
     run_all(store, cid)
     store.check_invariants(cid)
     for r in store.runs(cid):
@@ -122,8 +132,9 @@ def test_r5_hung_solve_stopped_at_its_timeout(store):
 def test_r8_same_seed_same_draws_and_results(tmp_path, db_url):
     """R8: one worker, two workers, and a worker killed mid-campaign then resumed (on the
     database under test: SQLite, PostgreSQL) give identical stored draws and results."""
-    stores = [Store(tmp_path / n, url) for n, url in (("one", None), ("two", None),
-                                                       ("killed", db_url))]  # fmt: skip
+    stores = [
+        Store(tmp_path / n, url) for n, url in (("one", None), ("two", None), ("killed", db_url))
+    ]
     cids = [s.create(cases=16, methods=["openloop"], seed=42) for s in stores]
     run_all(stores[0], cids[0], workers=1)
     run_all(stores[1], cids[1], workers=2)
@@ -146,8 +157,9 @@ def test_r8_same_seed_same_draws_and_results(tmp_path, db_url):
 def test_survey_campaign_has_the_27_cases(store):
     from worker.engine import create_campaign
 
-    cid = create_campaign(store.engine, make_definition(kind="survey", methods=["openloop"],
-                                                        settings=FAST_SETTINGS))  # fmt: skip
+    cid = create_campaign(
+        store.engine, make_definition(kind="survey", methods=["openloop"], settings=FAST_SETTINGS)
+    )
     assert store.rows("SELECT n_cases FROM campaigns WHERE id = :c", c=cid)[0][0] == 27
     assert len(store.runs(cid)) == 27
 

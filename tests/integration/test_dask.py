@@ -53,11 +53,17 @@ def cluster(tmp_path_factory):
         return None
 
     try:
-        scheduler = start("scheduler", "distributed.cli.dask_scheduler --host 127.0.0.1 "
-                          f"--port 0 --no-dashboard --scheduler-file {sched_file}")  # fmt: skip
+        scheduler = start(
+            "scheduler",
+            "distributed.cli.dask_scheduler --host 127.0.0.1 "
+            f"--port 0 --no-dashboard --scheduler-file {sched_file}",
+        )
         addr = wait_for(address, START_S)
-        start("workers", f"distributed.cli.dask_worker {addr} --nworkers 2 --nthreads 1 "
-              f"--host 127.0.0.1 --no-dashboard --local-directory {root}")  # fmt: skip
+        start(
+            "workers",
+            f"distributed.cli.dask_worker {addr} --nworkers 2 --nthreads 1 "
+            f"--host 127.0.0.1 --no-dashboard --local-directory {root}",
+        )
         with Client(addr, timeout=START_S) as client:
             try:
                 client.wait_for_workers(2, timeout=START_S)
@@ -83,13 +89,19 @@ def _run(store: Store, cid: int, executor: str = "local") -> Worker:
 
 def _details(store: Store, cid: int) -> dict:
     """The details column (JSON: text through SQLite's raw rows, a dict through PostgreSQL)."""
-    return {(r.case_index, r.method): r.details if isinstance(r.details, dict)
-            else json.loads(r.details) for r in store.runs(cid)}  # fmt: skip
+    return {
+        (r.case_index, r.method): r.details
+        if isinstance(r.details, dict)
+        else json.loads(r.details)
+        for r in store.runs(cid)
+    }
 
 
 def _payloads(store: Store, cid: int) -> dict:
-    return {(r.case_index, r.method): mcap_payload(store.data_dir / r.mcap_path)
-            for r in store.runs(cid)}  # fmt: skip
+    return {
+        (r.case_index, r.method): mcap_payload(store.data_dir / r.mcap_path)
+        for r in store.runs(cid)
+    }
 
 
 def test_dask_results_identical_to_local_pool(tmp_path, db_url, cluster):

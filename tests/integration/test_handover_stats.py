@@ -4,8 +4,8 @@ stats count them (the JSON lookup on SQLite and PostgreSQL), the CLI table shows
 from campaign_testlib import ON_BOTH_DATABASES
 
 from service.cli_campaign import campaign_table
-from sim_core.dispersions import Dispersions, Distribution
-from sim_core.guidance_nn import HANDOVER_KEY
+from sim_core.methods.nn.guidance import HANDOVER_KEY
+from sim_core.uncertainty.dispersions import Dispersions, Distribution
 from worker.engine import Worker
 from worker.stats import method_stats
 
@@ -18,17 +18,29 @@ def _far_out() -> Dispersions:
     d = Dispersions()
     fixed = {
         name: Distribution(kind="fixed", mean=FAR_OUT.get(name, getattr(d, name).mean), sigma=0)
-        for name in ("altitude_gd_ft", "velocity_r_fps", "flight_path_r_deg",
-                     "thrust_multiplier", "cd_multiplier", "cl_multiplier", "cm_multiplier")
-    }  # fmt: skip
-    return d.model_copy(update=fixed | {"atmosphere": d.atmosphere.model_copy(
-        update={"enabled": False})})  # fmt: skip
+        for name in (
+            "altitude_gd_ft",
+            "velocity_r_fps",
+            "flight_path_r_deg",
+            "thrust_multiplier",
+            "cd_multiplier",
+            "cl_multiplier",
+            "cm_multiplier",
+        )
+    }
+    return d.model_copy(
+        update=fixed | {"atmosphere": d.atmosphere.model_copy(update={"enabled": False})}
+    )
 
 
 @ON_BOTH_DATABASES
 def test_handovers_counted_per_method(store):
-    cid = store.create(cases=1, methods=["nn", "nn-thesis"], dispersions=_far_out(),
-                       settings={"nn_model_path": "thesis-1sigma"})  # fmt: skip
+    cid = store.create(
+        cases=1,
+        methods=["nn", "nn-thesis"],
+        dispersions=_far_out(),
+        settings={"nn_model_path": "thesis-1sigma"},
+    )
     Worker(store.engine, store.data_dir, workers=1, lease_s=30).run(cid)
     runs = {r.method: r for r in store.runs(cid)}
     assert runs["nn"].status == "done", runs["nn"].failure_reason
@@ -40,6 +52,7 @@ def test_handovers_counted_per_method(store):
     assert "to pc" in table.splitlines()[0]
     nn_row = next(ln for ln in table.splitlines() if ln.split()[:1] == ["nn"])
     assert nn_row.split()[13] == "1"  # method, 12 figures, then "to pc"
-    details = store.rows("SELECT details FROM runs WHERE campaign_id = :c AND method = 'nn'",
-                         c=cid)[0][0]  # fmt: skip
+    details = store.rows(
+        "SELECT details FROM runs WHERE campaign_id = :c AND method = 'nn'", c=cid
+    )[0][0]
     assert HANDOVER_KEY in str(details)

@@ -10,9 +10,9 @@ import pytest
 
 import sim_core
 from service.cli import main
-from sim_core import guidance_nn
-from sim_core.case import Case
-from sim_core.nn_model import _digest, load_model, save_model
+from sim_core.methods.nn import guidance as guidance_nn
+from sim_core.methods.nn.model import _digest, load_model, save_model
+from sim_core.sim.case import Case
 from worker.campaign import CampaignDefinition
 from worker.db import Run, make_engine, upgrade_schema
 from worker.engine import Worker, create_campaign
@@ -27,8 +27,24 @@ def trained(tmp_path_factory):
     out = d / "model.json"
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
-        rc = main(["nn", "train", "--cases", str(CASES), "--epochs", str(EPOCHS), "--seed", "3",
-                   "--workers", "2", "--work-dir", str(d / "work"), "--out", str(out)])  # fmt: skip
+        rc = main(
+            [
+                "nn",
+                "train",
+                "--cases",
+                str(CASES),
+                "--epochs",
+                str(EPOCHS),
+                "--seed",
+                "3",
+                "--workers",
+                "2",
+                "--work-dir",
+                str(d / "work"),
+                "--out",
+                str(out),
+            ]
+        )
     assert rc == 0, err.getvalue()
     return out, err.getvalue()
 
@@ -59,8 +75,9 @@ def test_saved_model_reloads_to_bit_identical_outputs(trained, tmp_path):
     x = np.array([[6000.0, 135000.0, 7.5, 304863.0], [20000.0, 360000.0, 1.2, 90000.0]])
     for name in ("net1", "closing"):
         assert np.array_equal(a.nets[name](x), b.nets[name](x))
-    assert np.array_equal(a.nets["net2"](np.array([[-300.0, 70.0]])),
-                          b.nets["net2"](np.array([[-300.0, 70.0]])))  # fmt: skip
+    assert np.array_equal(
+        a.nets["net2"](np.array([[-300.0, 70.0]])), b.nets["net2"](np.array([[-300.0, 70.0]]))
+    )
 
 
 def test_nominal_flight_with_the_small_model_reaches_orbit(trained):
@@ -116,8 +133,9 @@ def test_a_campaign_flies_nn_with_the_model_file(trained, tmp_path):
     url = f"sqlite:///{tmp_path / 'c.db'}"
     upgrade_schema(url)
     engine = make_engine(url)
-    d = CampaignDefinition(cases=2, seed=4, methods=["nn", "nn-thesis"],
-                           settings={"nn_model_path": str(trained[0])})  # fmt: skip
+    d = CampaignDefinition(
+        cases=2, seed=4, methods=["nn", "nn-thesis"], settings={"nn_model_path": str(trained[0])}
+    )
     cid = create_campaign(engine, d)
     Worker(engine, tmp_path, 2, log=lambda _m: None).run(cid)
     with engine.connect() as c:

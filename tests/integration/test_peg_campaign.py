@@ -12,8 +12,9 @@ def test_campaign_with_peg_runs_and_pairs_with_optimize(tmp_path):
     assert {"peg", "peg-delayed"} <= set(METHODS)
     store = Store(tmp_path)
     methods = ["optimize", "peg", "peg-delayed"]
-    cid = store.create(cases=3, methods=methods, seed=5,
-                       settings={"peg_delay_dynamic_pressure_psf": 20.0})  # fmt: skip
+    cid = store.create(
+        cases=3, methods=methods, seed=5, settings={"peg_delay_dynamic_pressure_psf": 20.0}
+    )
     Worker(store.engine, store.data_dir, workers=2, lease_s=60).run(cid)
     store.check_invariants(cid, all_done=True)
     runs = store.runs(cid)

@@ -12,13 +12,15 @@ CASES = CHUNK_CASES * 2 + 50  # three chunks
 
 
 def _state(store, cid):
-    return store.rows("SELECT status, cases_ready, prepared_at IS NOT NULL FROM campaigns "
-                      "WHERE id = :c", c=cid)[0]  # fmt: skip
+    return store.rows(
+        "SELECT status, cases_ready, prepared_at IS NOT NULL FROM campaigns WHERE id = :c", c=cid
+    )[0]
 
 
 def test_killed_while_sampling_the_next_worker_completes(store):
-    d = make_definition(cases=CASES, seed=3, methods=["openloop"],
-                        settings=FAST_SETTINGS | {"step_s": 5.0})  # fmt: skip
+    d = make_definition(
+        cases=CASES, seed=3, methods=["openloop"], settings=FAST_SETTINGS | {"step_s": 5.0}
+    )
     found, created = enqueue_campaign(store.engine, d)
     cid = found.id
     assert created and tuple(_state(store, cid)) == ("queued", 0, False)
@@ -45,8 +47,11 @@ def test_killed_while_sampling_the_next_worker_completes(store):
     assert f"status: sampling campaign {cid}: {CASES} of {CASES} cases" in err
     status, ready, prepared = _state(store, cid)
     assert (status, ready, prepared) == ("done", CASES, True)
-    cases = store.rows("SELECT case_index, altitude_gd_ft, cd_multiplier FROM cases "
-                       "WHERE campaign_id = :c ORDER BY case_index", c=cid)  # fmt: skip
+    cases = store.rows(
+        "SELECT case_index, altitude_gd_ft, cd_multiplier FROM cases "
+        "WHERE campaign_id = :c ORDER BY case_index",
+        c=cid,
+    )
     assert [c[0] for c in cases] == list(range(CASES))
     for c, sc in zip(cases, sampled_cases(d), strict=True):  # the draws of one go
         assert (c[1], c[2]) == (sc.draws["altitude_gd_ft"], sc.draws["cd_multiplier"])

@@ -26,8 +26,9 @@ from worker.faults import FAULT_STEPS
 
 
 def _done(store, cid):
-    return store.rows("SELECT count(*) FROM runs WHERE campaign_id = :c AND status = 'done'",
-                      c=cid)[0][0]  # fmt: skip
+    return store.rows(
+        "SELECT count(*) FROM runs WHERE campaign_id = :c AND status = 'done'", c=cid
+    )[0][0]
 
 
 def _kill_children_while_running(store, cid, n_cases, min_kills, interval_s):
@@ -66,8 +67,10 @@ def _r1(store, n_cases, min_kills, interval_s):
     files = {p.name for p in (store.data_dir / "campaigns" / str(cid) / "runs").iterdir()}
     assert files == {r.mcap_path.rsplit("/", 1)[1] for r in runs}  # one file per result
     reclaimed = sum(r.attempt > 1 for r in runs)
-    print(f"R1: {n_cases} cases, {kills} SIGKILLs, {err.count('pool process died')} pool "
-          f"rebuilds, {reclaimed} runs re-run")  # fmt: skip
+    print(
+        f"R1: {n_cases} cases, {kills} SIGKILLs, {err.count('pool process died')} pool "
+        f"rebuilds, {reclaimed} runs re-run"
+    )
     return kills
 
 
@@ -179,9 +182,17 @@ def test_r7_concurrent_claims(store):
     PostgreSQL: FOR UPDATE SKIP LOCKED)."""
     n = 120
     cid = store.create(cases=n // 2, methods=["openloop", "fault_raise"])
-    procs = [subprocess.Popen([sys.executable, "-c", CLAIMER, store.url], cwd=REPO,
-                              env=subprocess_env(), stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True) for _ in range(4)]  # fmt: skip
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", CLAIMER, store.url],
+            cwd=REPO,
+            env=subprocess_env(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(4)
+    ]
     outs = [p.communicate(timeout=300) for p in procs]
     for p, (_, err) in zip(procs, outs, strict=True):
         assert p.returncode == 0, err

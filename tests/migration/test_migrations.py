@@ -32,14 +32,20 @@ def _seed_rows(url: str) -> None:
     eng = make_engine(url)
     now = datetime(2026, 1, 1)
     with eng.begin() as c:
-        c.execute(sa.text(
-            "INSERT INTO campaigns (id, name, kind, seed, n_cases, definition, status, "
-            "created_at, updated_at) VALUES (1, 'm', 'dispersion', 3, 1, '{}', 'queued', :t, :t)"
-        ), {"t": now})  # fmt: skip
-        c.execute(sa.text(
-            "INSERT INTO cases (campaign_id, case_index, altitude_gd_ft, draws, \"case\") "
-            "VALUES (1, 0, 150000.5, '{}', '{}')"
-        ))  # fmt: skip
+        c.execute(
+            sa.text(
+                "INSERT INTO campaigns (id, name, kind, seed, n_cases, definition, status, "
+                "created_at, updated_at) VALUES (1, 'm', 'dispersion', 3, 1, '{}', 'queued', :t, "
+                ":t)"
+            ),
+            {"t": now},
+        )
+        c.execute(
+            sa.text(
+                'INSERT INTO cases (campaign_id, case_index, altitude_gd_ft, draws, "case") '
+                "VALUES (1, 0, 150000.5, '{}', '{}')"
+            )
+        )
     eng.dispose()
 
 
@@ -80,10 +86,13 @@ def test_run_errors_column_downgrade_upgrade_keeps_runs(db_url):
     _seed_rows(db_url)
     eng = make_engine(db_url)
     with eng.begin() as c:
-        c.execute(sa.text(
-            "INSERT INTO runs (campaign_id, case_index, method, status, attempt, deaths, errors) "
-            "VALUES (1, 0, 'pc', 'failed', 4, 1, 3)"
-        ))  # fmt: skip
+        c.execute(
+            sa.text(
+                "INSERT INTO runs (campaign_id, case_index, method, status, attempt, deaths, "
+                "errors) "
+                "VALUES (1, 0, 'pc', 'failed', 4, 1, 3)"
+            )
+        )
     downgrade_schema(db_url, "0002")
     upgrade_schema(db_url)
     with eng.begin() as c:
@@ -99,18 +108,28 @@ def _counted(eng) -> dict:
 
     out = {}
     for m, t in read_tallies(eng).items():
-        out[m] = ({s: n for s, n in t.by_status.items() if n}, sum(t.buckets),
-                  round(t.wall_time_sum_s, 9))  # fmt: skip
+        out[m] = (
+            {s: n for s, n in t.by_status.items() if n},
+            sum(t.buckets),
+            round(t.wall_time_sum_s, 9),
+        )
     return out
 
 
 def _scanned(eng) -> dict:
     with eng.begin() as c:
-        rows = c.execute(sa.text("SELECT method, status, count(*) FROM runs "
-                                 "GROUP BY method, status")).all()  # fmt: skip
-        walls = dict(c.execute(sa.text(
-            "SELECT method, count(*) || ' ' || sum(wall_time_s) FROM runs WHERE status = 'done' "
-            "AND wall_time_s IS NOT NULL GROUP BY method")).all())  # fmt: skip
+        rows = c.execute(
+            sa.text("SELECT method, status, count(*) FROM runs GROUP BY method, status")
+        ).all()
+        walls = dict(
+            c.execute(
+                sa.text(
+                    "SELECT method, count(*) || ' ' || sum(wall_time_s) FROM runs WHERE status = "
+                    "'done' "
+                    "AND wall_time_s IS NOT NULL GROUP BY method"
+                )
+            ).all()
+        )
     out: dict = {}
     for m, s, n in rows:
         out.setdefault(m, {})[s] = n
@@ -128,23 +147,42 @@ def test_0004_tallies_follow_every_run_change_and_survive_down_up(db_url):
     _seed_rows(db_url)
     eng = make_engine(db_url)
     with eng.begin() as c:
-        c.execute(sa.text(
-            "INSERT INTO runs (campaign_id, case_index, method, status, attempt, deaths, errors, "
-            "wall_time_s) VALUES (1, 0, 'pc', 'done', 1, 0, 0, 0.7)"))  # fmt: skip
+        c.execute(
+            sa.text(
+                "INSERT INTO runs (campaign_id, case_index, method, status, attempt, deaths, "
+                "errors, "
+                "wall_time_s) VALUES (1, 0, 'pc', 'done', 1, 0, 0, 0.7)"
+            )
+        )
     upgrade_schema(db_url)
     assert _counted(eng) == _scanned(eng) == {"pc": ({"done": 1}, 1, 0.7)}
     with eng.begin() as c:
         for k in (1, 2, 3):
-            c.execute(sa.text("INSERT INTO cases (campaign_id, case_index, draws, \"case\") "
-                              "VALUES (1, :k, '{}', '{}')"), {"k": k})  # fmt: skip
-            c.execute(sa.text("INSERT INTO runs (campaign_id, case_index, method, status, "
-                              "attempt, deaths, errors) VALUES (1, :k, 'openloop', 'queued', 0, "
-                              "0, 0)"), {"k": k})  # fmt: skip
+            c.execute(
+                sa.text(
+                    'INSERT INTO cases (campaign_id, case_index, draws, "case") '
+                    "VALUES (1, :k, '{}', '{}')"
+                ),
+                {"k": k},
+            )
+            c.execute(
+                sa.text(
+                    "INSERT INTO runs (campaign_id, case_index, method, status, "
+                    "attempt, deaths, errors) VALUES (1, :k, 'openloop', 'queued', 0, "
+                    "0, 0)"
+                ),
+                {"k": k},
+            )
         c.execute(sa.text("UPDATE runs SET status = 'running' WHERE method = 'openloop'"))
-        c.execute(sa.text("UPDATE runs SET status = 'done', wall_time_s = 0.2 WHERE case_index "
-                          "= 1 AND method = 'openloop'"))  # fmt: skip
-        c.execute(sa.text("UPDATE runs SET status = 'failed', wall_time_s = 700 WHERE "
-                          "case_index = 2"))  # fmt: skip
+        c.execute(
+            sa.text(
+                "UPDATE runs SET status = 'done', wall_time_s = 0.2 WHERE case_index "
+                "= 1 AND method = 'openloop'"
+            )
+        )
+        c.execute(
+            sa.text("UPDATE runs SET status = 'failed', wall_time_s = 700 WHERE case_index = 2")
+        )
         c.execute(sa.text("UPDATE runs SET wall_time_s = 1.5 WHERE method = 'pc'"))
         c.execute(sa.text("UPDATE runs SET lease_owner = 'x'"))  # no tallied column
     assert (

@@ -9,8 +9,9 @@ from worker.methods import METHODS
 
 
 def _ascent(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "service.cli", *args], capture_output=True,
-                          text=True, timeout=1800)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "service.cli", *args], capture_output=True, text=True, timeout=1800
+    )
 
 
 def test_every_registered_method_has_a_build_trigger():

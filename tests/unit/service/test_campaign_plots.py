@@ -47,6 +47,7 @@ def test_plots_before_and_after_the_runs(store):
     first = cache.png(store.engine, cid, "weights", version, store.data_dir, METHODS)
     assert cache.png(store.engine, cid, "weights", version, store.data_dir, METHODS) is first
     with store.engine.begin() as conn:  # as a re-run of case 0 leaves it
-        conn.exec_driver_sql("UPDATE runs SET finished_at = datetime('now', '+1 hour') "
-                             "WHERE case_index = 0")  # fmt: skip
+        conn.exec_driver_sql(
+            "UPDATE runs SET finished_at = datetime('now', '+1 hour') WHERE case_index = 0"
+        )
     assert plot_version(store.engine, cid) != version

@@ -5,8 +5,19 @@ commands that use them), so that a warm `ascent fly` starts in well under a seco
 import subprocess
 import sys
 
-HEAVY = ("alembic", "dask", "distributed", "fastapi", "matplotlib", "mcap", "psycopg",
-         "pyarrow", "scipy", "sqlalchemy", "uvicorn")  # fmt: skip
+HEAVY = (
+    "alembic",
+    "dask",
+    "distributed",
+    "fastapi",
+    "matplotlib",
+    "mcap",
+    "psycopg",
+    "pyarrow",
+    "scipy",
+    "sqlalchemy",
+    "uvicorn",
+)
 
 
 def test_ascent_fly_imports_no_heavy_library():
@@ -17,8 +28,7 @@ def test_ascent_fly_imports_no_heavy_library():
         "    assert main(['fly', '--json', '--step-s', '10']) == 0\n"
         "print(' '.join(sorted({m.split('.')[0] for m in sys.modules})))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=300)  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     loaded = set(out.stdout.split())
     assert "casadi" in loaded  # the check sees the flight's imports

@@ -86,13 +86,19 @@ def test_volumes_declared_and_data_shared(compose):
         for v in svc.get("volumes", []):
             source = v.split(":", 1)[0]
             assert source in declared, (name, v)
-    data = {name for name, s in compose["services"].items() if "ascent-data:/data" in
-            s.get("volumes", [])}  # fmt: skip
+    data = {
+        name
+        for name, s in compose["services"].items()
+        if "ascent-data:/data" in s.get("volumes", [])
+    }
     assert {"api", "worker"} <= data
-    assert all(compose["services"][n]["environment"]["ASCENT_DATA_DIR"] == "/data"
-               for n in ("api", "worker"))  # fmt: skip
-    assert any(v.endswith(":/var/lib/postgresql/data") for v in
-               compose["services"]["postgres"]["volumes"])  # fmt: skip
+    assert all(
+        compose["services"][n]["environment"]["ASCENT_DATA_DIR"] == "/data"
+        for n in ("api", "worker")
+    )
+    assert any(
+        v.endswith(":/var/lib/postgresql/data") for v in compose["services"]["postgres"]["volumes"]
+    )
 
 
 def test_dockerfile_builds_the_package_with_a_compiler():

@@ -6,9 +6,9 @@ from pathlib import Path
 import pytest
 
 from service.plots import DPI, FIGSIZE_IN, plot_flight, plot_flights
-from sim_core.case import Case
-from sim_core.openloop import fly_openloop
-from sim_core.results import FlightResult
+from sim_core.methods.openloop import fly_openloop
+from sim_core.sim.case import Case
+from sim_core.sim.results import FlightResult
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -1,9 +1,9 @@
 """Bad input is refused at the edge, with the offending field (and file) named.
 
 References: the documented contracts of `Case` (finite numbers, physical ranges, no unknown
-fields: sim_core/case.py docstring), `aero.load_tables` (the CSV format of the sim_core/aero.py
-docstring: columns dynamic_pressure_psf, mach, alpha_deg, cd, cl, cm on a full rectangular grid)
-and `fly_openloop` (10 alpha nodes, thesis table 4.1; finite MECO speed).
+fields: sim_core/sim/case.py docstring), `aero.load_tables` (the CSV format of the
+sim_core/models/aero.py docstring: columns dynamic_pressure_psf, mach, alpha_deg, cd, cl, cm on a
+full rectangular grid) and `fly_openloop` (10 alpha nodes, thesis table 4.1; finite MECO speed).
 """
 
 import math
@@ -12,10 +12,10 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from sim_core import aero
-from sim_core.aero import AeroTableError
-from sim_core.case import Case
-from sim_core.openloop import fly_openloop
+from sim_core.methods.openloop import fly_openloop
+from sim_core.models import aero
+from sim_core.models.aero import AeroTableError
+from sim_core.sim.case import Case
 
 
 @pytest.mark.parametrize(

@@ -1,9 +1,9 @@
-"""The compiled-code cache (sim_core.codegen): its key, corrupt files, the warm path."""
+"""The compiled-code cache (sim_core.compiled.codegen): its key, corrupt files, the warm path."""
 
 import casadi as ca
 import pytest
 
-from sim_core import codegen
+from sim_core.compiled import codegen
 
 pytestmark = pytest.mark.skipif(codegen.compiler() is None, reason="no C compiler")
 
@@ -27,8 +27,9 @@ def test_key_covers_compiler_flags_name_and_key():
     assert base == codegen.library_key("lib", "k", compiler_id="gcc (Debian 12.2.0) 12.2.0")
     assert base != codegen.library_key("lib", "k", compiler_id="gcc (Debian 13.1.0) 13.1.0")
     flags = ("-O2", *codegen.CFLAGS[1:])
-    assert base != codegen.library_key("lib", "k", compiler_id="gcc (Debian 12.2.0) 12.2.0",
-                                       flags=flags)  # fmt: skip
+    assert base != codegen.library_key(
+        "lib", "k", compiler_id="gcc (Debian 12.2.0) 12.2.0", flags=flags
+    )
     assert base != codegen.library_key("lib2", "k", compiler_id="gcc (Debian 12.2.0) 12.2.0")
     assert base != codegen.library_key("lib", "k2", compiler_id="gcc (Debian 12.2.0) 12.2.0")
 

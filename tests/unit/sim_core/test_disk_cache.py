@@ -1,6 +1,6 @@
-"""The disk cache of what every process would recompute at start (sim_core.disk_cache): an entry
-is read back instead of recomputed, a truncated or corrupt one is recomputed and rewritten, and
-a second process gets the nominal optimum and the aero spline from it without solving or
+"""The disk cache of what every process would recompute at start (sim_core.compiled.disk_cache): an
+entry is read back instead of recomputed, a truncated or corrupt one is recomputed and rewritten,
+and a second process gets the nominal optimum and the aero spline from it without solving or
 fitting."""
 
 import json
@@ -11,8 +11,9 @@ import sys
 import numpy as np
 import pytest
 
-from sim_core import disk_cache, optimize
-from sim_core.aero import standin_tables
+from sim_core.compiled import disk_cache
+from sim_core.methods import optimize
+from sim_core.models.aero import standin_tables
 
 
 @pytest.fixture
@@ -62,7 +63,7 @@ def test_a_second_process_reads_the_nominal_optimum_and_aero_fit_without_solving
     assert disk_cache.read_entry(disk_cache.entry_path("nominal_optimum", ("standin", 10.0)))
     code = (
         "import json, sys, numpy as np\n"
-        "import sim_core.aero as aero, sim_core.optimize as o\n"
+        "import sim_core.models.aero as aero, sim_core.methods.optimize as o\n"
         "o._solve_nominal = aero._fit = None  # a solve or a fit here would raise\n"
         "n = o.nominal_optimum()\n"
         "c = aero.standin_tables().function()(np.array([[900.0], [3.0], [12.0]]))\n"
@@ -70,8 +71,9 @@ def test_a_second_process_reads_the_nominal_optimum_and_aero_fit_without_solving
         "           n.z.tolist(), n.p.tolist(), n.dweight_dp.tolist(), n.bias_1s.tolist(),\n"
         "           np.asarray(c).ravel().tolist()], sys.stdout)\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=os.environ, timeout=120)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=os.environ, timeout=120
+    )
     assert out.returncode == 0, out.stderr
     alpha, v_meco, weight, z, p, dw, bias, coefficients = json.loads(out.stdout)
     assert tuple(alpha) == nom.controls.alpha_table_deg

@@ -1,9 +1,10 @@
 """The uncertainty model: reproducible streams, table 5.1 statistics, the dispersed atmosphere.
 
 References: thesis table 5.1 (means and sigmas), thesis 5.1 (27-case survey), the stream
-contract of the sim_core/dispersions.py docstring and the model of the
-sim_core/atmosphere/dispersed.py docstring (log-normal density and temperature fields with
-exponential correlation, gas-law pressure, sound speed from temperature, Gaussian winds).
+contract of the sim_core/uncertainty/dispersions.py docstring and the model of the
+sim_core/uncertainty/dispersed_atmosphere.py docstring (log-normal density and temperature
+fields with exponential correlation, gas-law pressure, sound speed from temperature, Gaussian
+winds).
 """
 
 import itertools
@@ -13,10 +14,10 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from sim_core.atmosphere.dispersed import AtmosphereDispersion, dispersed_profile
-from sim_core.atmosphere.profile import ALTITUDE_GRID_FT, us76_profile
-from sim_core.case import Case
-from sim_core.dispersions import (
+from sim_core.models.atmosphere.profile import ALTITUDE_GRID_FT, us76_profile
+from sim_core.sim.case import Case
+from sim_core.uncertainty.dispersed_atmosphere import AtmosphereDispersion, dispersed_profile
+from sim_core.uncertainty.dispersions import (
     DESCRIPTORS,
     VARIABLES,
     Dispersions,

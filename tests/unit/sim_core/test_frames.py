@@ -1,4 +1,4 @@
-"""Frames of thesis 3.1 (sim_core.frames) against independent references.
+"""Frames of thesis 3.1 (sim_core.models.frames) against independent references.
 
 Geodetic <-> ECEF on the WGS-84 ellipsoid is checked against published test points (each with
 its source below), every one given in metres and converted here with the exact international
@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from sim_core import constants as C
-from sim_core import frames
-from sim_core.case import Case
+from sim_core.models import constants as C
+from sim_core.models import frames
+from sim_core.sim.case import Case
 
 M_PER_FT = 0.3048  # exact
 A_WGS84_FT = 6378137.0 / M_PER_FT  # NIMA TR8350.2 table 3.1: a = 6378137 m
@@ -48,25 +48,34 @@ PUBLISHED_POINTS = [
     # FFI n-vector example 4 ("geodetic latitude to ECEF-vector"), WGS-84, as asserted in
     # pbrod/nvector tests (test_Ex4_geodetic_latitude_to_ECEF_vector):
     # lat 1, lon 2 deg, h 3 m -> [6373290.27721828, 222560.20067474, 110568.82718179] m
-    pytest.param((1.0, 2.0, 3.0), (6373290.27721828, 222560.20067474, 110568.82718179),
-                 id="nvector-ex4"),
+    pytest.param(
+        (1.0, 2.0, 3.0), (6373290.27721828, 222560.20067474, 110568.82718179), id="nvector-ex4"
+    ),
     # pymap3d tests/test_geodetic.py (geospace-code/pymap3d), WGS-84:
     # lla0 = (42, -82, 200) <-> xyz0 = (660675.2518247, -4700948.68316, 4245737.66222) m
-    pytest.param((42.0, -82.0, 200.0), (660675.2518247, -4700948.68316, 4245737.66222),
-                 id="pymap3d-lla0"),
+    pytest.param(
+        (42.0, -82.0, 200.0), (660675.2518247, -4700948.68316, 4245737.66222), id="pymap3d-lla0"
+    ),
     # marek-cel/libmcutils tests/geo/TestECEF.cpp, "values calculated with PROJ4", WGS-84:
     # 45N 45E H=100 m -> (3194469.1450605746, 3194469.145060574, 4487419.119544039) m
-    pytest.param((45.0, 45.0, 100.0), (3194469.1450605746, 3194469.145060574, 4487419.119544039),
-                 id="libmcutils-proj4-45N45E100m"),
+    pytest.param(
+        (45.0, 45.0, 100.0),
+        (3194469.1450605746, 3194469.145060574, 4487419.119544039),
+        id="libmcutils-proj4-45N45E100m",
+    ),
     # same file, PROJ4: 0N 30E H=0 -> (5523628.670817468, 3189068.4999999995, 0) m
-    pytest.param((0.0, 30.0, 0.0), (5523628.670817468, 3189068.4999999995, 0.0),
-                 id="libmcutils-proj4-0N30E"),
+    pytest.param(
+        (0.0, 30.0, 0.0), (5523628.670817468, 3189068.4999999995, 0.0), id="libmcutils-proj4-0N30E"
+    ),
     # paarnes/pygeodetics tests/test_ECEF2geod.py (GNSS station OPEC), WGS-84:
     # X, Y, Z = 3149785.9652, 598260.8822, 5495348.4927 m <->
     # lat 59.907072474276958, lon 10.754482924017791 deg, h 63.8281 m
-    pytest.param((59.907072474276958, 10.754482924017791, 63.8281),
-                 (3149785.9652, 598260.8822, 5495348.4927), id="pygeodetics-OPEC"),
-]  # fmt: skip
+    pytest.param(
+        (59.907072474276958, 10.754482924017791, 63.8281),
+        (3149785.9652, 598260.8822, 5495348.4927),
+        id="pygeodetics-OPEC",
+    ),
+]
 # The references print 0.1 mm (pygeodetics) to 10 nm; 0.2 mm covers every one of them.
 TOL_XYZ_M = 2.0e-4
 TOL_H_M = 2.0e-4
@@ -154,8 +163,10 @@ def test_round_trip_thesis_ellipsoid_grid():
                 worst_h = max(worst_h, abs(h2 - h))
                 dlon = (lon2 - lon + math.pi) % (2 * math.pi) - math.pi
                 assert abs(dlon) <= 1.0e-12
-    print(f"round trip: position {worst_pos:.3e} ft, latitude {worst_lat:.3e} rad, "
-          f"altitude {worst_h:.3e} ft")  # fmt: skip
+    print(
+        f"round trip: position {worst_pos:.3e} ft, latitude {worst_lat:.3e} rad, "
+        f"altitude {worst_h:.3e} ft"
+    )
     assert worst_pos <= 0.001 / M_PER_FT
     assert worst_h <= 0.001 / M_PER_FT
     assert worst_lat <= 1.0e-10
@@ -166,8 +177,9 @@ def test_eci_ecr_rotation_by_earth_rate():
     r_ecr = np.array([2.1e7, -3.0e6, 4.5e6])
     for t in (0.0, 1.0, 300.0, 3600.0, 86164.0):
         th = w * t
-        rot = np.array([[math.cos(th), -math.sin(th), 0], [math.sin(th), math.cos(th), 0],
-                        [0, 0, 1]])  # fmt: skip
+        rot = np.array(
+            [[math.cos(th), -math.sin(th), 0], [math.sin(th), math.cos(th), 0], [0, 0, 1]]
+        )
         r_eci = frames.numeric(frames.ecr_to_eci(r_ecr, t))
         assert float(np.max(np.abs(r_eci - rot @ r_ecr))) <= 1.0e-8 * 2.1e7
         back = frames.numeric(frames.eci_to_ecr(r_eci, t))

@@ -1,4 +1,4 @@
-"""Zonal gravity (sim_core.gravity) against closed forms and a published surface value.
+"""Zonal gravity (sim_core.models.gravity) against closed forms and a published surface value.
 
 * J2 only: the classical J2 acceleration (e.g. Curtis, Orbital Mechanics for Engineering
   Students, chapter on orbital perturbations; D. Eagle, "Orbital Mechanics with MATLAB",
@@ -19,8 +19,8 @@ import math
 
 import numpy as np
 
-from sim_core import constants as C
-from sim_core import frames, gravity
+from sim_core.models import constants as C
+from sim_core.models import frames, gravity
 
 M_PER_FT = 0.3048
 MU = C.MU_FT3_S2

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import sim_core
-from sim_core import guidance_nn
-from sim_core.case import Case
-from sim_core.nn_model import load_model
+from sim_core.methods.nn import guidance as guidance_nn
+from sim_core.methods.nn.model import load_model
+from sim_core.sim.case import Case
 
 NOMINAL_OPTIMUM_LB = 50413.8  # README: the nominal optimum at 1 s (stand-in aero)
 

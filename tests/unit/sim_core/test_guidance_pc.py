@@ -6,9 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim_core import flight, guidance_pc, targets
-from sim_core.atmosphere.profile import ALTITUDE_GRID_FT, us76_profile
-from sim_core.case import AtmosphereTable, Case
+from sim_core.methods import pc
+from sim_core.models import targets
+from sim_core.models.atmosphere.profile import ALTITUDE_GRID_FT, us76_profile
+from sim_core.sim import flight
+from sim_core.sim.case import AtmosphereTable, Case
 
 THREE_SIGMA = Case(
     thrust_multiplier=0.955,
@@ -42,12 +44,12 @@ def _dispersed() -> Case:
 
 @pytest.fixture(scope="module")
 def nominal():
-    return guidance_pc.fly_pc(Case())
+    return pc.fly_pc(Case())
 
 
 @pytest.fixture(scope="module")
 def dispersed():
-    return guidance_pc.fly_pc(_dispersed())
+    return pc.fly_pc(_dispersed())
 
 
 def test_nominal_pc_in_target_box(nominal):
@@ -56,8 +58,13 @@ def test_nominal_pc_in_target_box(nominal):
     assert s.reached_meco and s.in_target_box
     log = nominal.details["guidance"]
     assert log[0]["time_s"] == 0.0
-    assert {"pitch_command_deg", "predicted_time_to_go_s", "iterations", "solve_time_s",
-            "recoveries"} <= set(log[0])  # fmt: skip
+    assert {
+        "pitch_command_deg",
+        "predicted_time_to_go_s",
+        "iterations",
+        "solve_time_s",
+        "recoveries",
+    } <= set(log[0])
     # guidance schedule: 5 s intervals before 200 s, 3 s after
     dts = np.diff([e["time_s"] for e in log])
     assert np.allclose(dts[: int(200 / 5)], 5.0) and np.allclose(dts[-5:], 3.0)
@@ -67,8 +74,8 @@ def test_nominal_pc_in_target_box(nominal):
 
 def test_three_sigma_case_in_box_or_clear_failure():
     try:
-        r = guidance_pc.fly_pc(THREE_SIGMA)
-    except guidance_pc.GuidanceFailed as exc:
+        r = pc.fly_pc(THREE_SIGMA)
+    except pc.GuidanceFailed as exc:
         assert exc.reason
         return
     assert r.summary.in_target_box
@@ -84,7 +91,7 @@ def test_descending_branch_case_flies_into_box():
     retry restarted from the same guess, so pc gave up at t = 10 s. The descending-branch
     recovery (higher c3 guess) now puts it on the ascending branch, into the eq. 4.9 box."""
     case = Case.model_validate_json((DATA / "pc_case35_descending_branch.json").read_text())
-    r = guidance_pc.fly_pc(case)
+    r = pc.fly_pc(case)
     assert r.summary.in_target_box
     first = r.details["guidance"][0]
     assert first["method"] == "newton"
@@ -97,24 +104,24 @@ def test_start_below_the_inner_altitude_floor_flies_into_box():
     prediction "hit the floor" at its first node, the recoveries raised the pitch into NaN
     predictions and pc gave up at t = 10 s. The floor is now the start's altitude if lower."""
     case = Case.model_validate_json((DATA / "pc_stress_corner0_low_start.json").read_text())
-    assert case.altitude_gd_ft < guidance_pc.INNER_ALTITUDE_FLOOR_FT
-    r = guidance_pc.fly_pc(case)
+    assert case.altitude_gd_ft < pc.INNER_ALTITUDE_FLOOR_FT
+    r = pc.fly_pc(case)
     assert r.summary.in_target_box
     assert not any("altitude floor" in rec for rec in r.details["guidance"][0]["recoveries"])
 
 
 def test_recovery_third_event_logged():
     """A c2 guess longer than the trajectory: the third-event check shortens it."""
-    nom = guidance_pc.nominal_solution()
+    nom = pc.nominal_solution()
     x0 = Case().initial_state()
     guess = np.array([nom.z[0], 400.0, nom.z[2], 5.0])
-    sol = guidance_pc.solve_interval(x0, float(nom.z[0]), 5.0, guess)
+    sol = pc.solve_interval(x0, float(nom.z[0]), 5.0, guess)
     assert any(r.startswith("third event not reached") for r in sol.recoveries)
     assert sol.ok
     assert np.allclose(
         sol.g[:3],
-        guidance_pc.TARGET_VALUES,
-        atol=guidance_pc.NEWTON_TOLERANCE * guidance_pc.RESIDUAL_SCALE.max(),
+        pc.TARGET_VALUES,
+        atol=pc.NEWTON_TOLERANCE * pc.RESIDUAL_SCALE.max(),
     )
 
 
@@ -123,8 +130,11 @@ def _rk4_nominal(x, theta0, dtg, z, p):
     model = flight.pitch_model()
     mult, atm = flight.split_parameters(p)
     nodes = [np.asarray(x, dtype=float)]
-    for pitch, dur, n in ((theta0, dtg, guidance_pc.N_SEG1), (z[0], z[1], guidance_pc.N_SEG2),
-                          (z[2], z[3], guidance_pc.N_SEG3)):  # fmt: skip
+    for pitch, dur, n in (
+        (theta0, dtg, pc.N_SEG1),
+        (z[0], z[1], pc.N_SEG2),
+        (z[2], z[3], pc.N_SEG3),
+    ):
         for _ in range(n):
             xn, _ = model.step(nodes[-1], pitch, 1e9, mult, atm, dur / n)
             nodes.append(np.asarray(xn).ravel())
@@ -142,10 +152,10 @@ def test_inner_loop_uses_nominal_models_only(dispersed):
         z = np.array([math.radians(c1), c2, math.radians(c3), t3])
         theta0 = math.radians(entry["pitch_command_deg"])
         dtg = entry["guidance_interval_s"]
-        pred = guidance_pc.predict_states(x, theta0, dtg, z)
+        pred = pc.predict_states(x, theta0, dtg, z)
         ref = _rk4_nominal(x, theta0, dtg, z, nominal_p)
         true = _rk4_nominal(x, theta0, dtg, z, true_p)
         assert np.allclose(pred, ref, rtol=1e-9, atol=1e-6)
         assert not np.allclose(pred[-1], true[-1], rtol=1e-6)
         g = np.asarray(targets.TARGETS(pred[-1])).ravel()
-        assert np.all(np.abs(g[:3] - guidance_pc.TARGET_VALUES) <= guidance_pc.RESIDUAL_SCALE)
+        assert np.all(np.abs(g[:3] - pc.TARGET_VALUES) <= pc.RESIDUAL_SCALE)

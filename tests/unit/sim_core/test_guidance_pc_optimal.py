@@ -5,21 +5,26 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim_core import constants as C
-from sim_core import flight
-from sim_core import guidance_pc_optimal as pco
-from sim_core.case import Case
-from sim_core.guidance_pc import GuidanceFailed
-from sim_core.optimize import optimize_case
+from sim_core.methods import pc_optimal as pco
+from sim_core.methods.optimize import optimize_case
+from sim_core.methods.pc import GuidanceFailed
+from sim_core.models import constants as C
+from sim_core.sim import flight
+from sim_core.sim.case import Case
 
 # bench_guidance --cases 100, case 38 (seed 1, US76): a high, shallow start (143 kft, 5.3 deg)
 # on which the inner NLP was infeasible at t = 0, 5, 10 s (issue 17)
 DESCENDING_GUESS_CASE = (
     Path(__file__).parents[2] / "data" / "bench_guidance_seed1_case38_of100.json"
 )
-THREE_SIGMA = Case(thrust_multiplier=0.955, cd_multiplier=1.3, cl_multiplier=1.3,
-                   altitude_gd_ft=105000.0, velocity_r_fps=5625.0,
-                   flight_path_r_deg=3.75)  # fmt: skip
+THREE_SIGMA = Case(
+    thrust_multiplier=0.955,
+    cd_multiplier=1.3,
+    cl_multiplier=1.3,
+    altitude_gd_ft=105000.0,
+    velocity_r_fps=5625.0,
+    flight_path_r_deg=3.75,
+)
 DISPERSED = Case(thrust_multiplier=0.95, cd_multiplier=1.4, cl_multiplier=1.4)
 NOMINAL_GAP_LB = 5.0
 

@@ -1,4 +1,4 @@
-"""PEG (sim_core.peg_thrust, peg_cycle, guidance_peg): thrust integrals against quadrature of
+"""PEG (sim_core.methods.peg: thrust, cycle, guidance): thrust integrals against quadrature of
 the rocket equation, the target orbit, a cycle that does not converge, the flown variants."""
 
 import json
@@ -12,11 +12,12 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from sim_core import constants as C
-from sim_core import peg_cycle, peg_thrust
-from sim_core.case import Case
-from sim_core.guidance_peg import PegGuidance, PegOptions, fly_peg
-from sim_core.orbit import apsides
+from sim_core.methods.peg import cycle as peg_cycle
+from sim_core.methods.peg import thrust as peg_thrust
+from sim_core.methods.peg.guidance import PegGuidance, PegOptions, fly_peg
+from sim_core.models import constants as C
+from sim_core.models.orbit import apsides
+from sim_core.sim.case import Case
 from worker.methods import RunFailed, run_method
 
 REPO = Path(__file__).resolve().parents[3]
@@ -31,16 +32,21 @@ def accel_fps2(mass0_slug: float, t_s: float) -> float:
     return f / m if f / m < a_lim else a_lim
 
 
-@pytest.mark.parametrize(("weight_lb", "burn_s"), [
-    (304_863.0, 120.0),  # constant thrust only
-    (304_863.0, 278.0),  # across the 3 g switch (~173 s)
-    (100_000.0, 40.0),  # in the 3 g phase from the start
-    (130_000.0, 0.5),  # a short burn just before the switch
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("weight_lb", "burn_s"),
+    [
+        (304_863.0, 120.0),  # constant thrust only
+        (304_863.0, 278.0),  # across the 3 g switch (~173 s)
+        (100_000.0, 40.0),  # in the 3 g phase from the start
+        (130_000.0, 0.5),  # a short burn just before the switch
+    ],
+)
 def test_thrust_integrals_match_quadrature_of_the_rocket_equation(weight_lb, burn_s):
     m0 = weight_lb / C.G0_FPS2
-    t1 = max((m0 - VEHICLE.thrust_lb / VEHICLE.accel_limit_fps2) * VEHICLE.vex_fps
-             / VEHICLE.thrust_lb, 0.0)  # fmt: skip
+    t1 = max(
+        (m0 - VEHICLE.thrust_lb / VEHICLE.accel_limit_fps2) * VEHICLE.vex_fps / VEHICLE.thrust_lb,
+        0.0,
+    )
     pts = [t1] if 0.0 < t1 < burn_s else None
 
     def q(f):
@@ -148,8 +154,14 @@ def test_a_case_that_cannot_reach_orbit_fails_with_a_reason():
 @pytest.mark.parametrize("method", ["peg", "peg-delayed"])
 def test_cli_fly_puts_the_nominal_in_the_box(method):
     env = dict(os.environ)
-    p = subprocess.run([sys.executable, "-m", "service.cli", "fly", "--method", method, "--json"],
-                       cwd=REPO, env=env, capture_output=True, text=True, timeout=600)  # fmt: skip
+    p = subprocess.run(
+        [sys.executable, "-m", "service.cli", "fly", "--method", method, "--json"],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
     assert out["method"] == method and out["end_reason"] == "meco" and out["in_target_box"]
@@ -161,8 +173,21 @@ def test_cli_fly_puts_the_nominal_in_the_box(method):
 
 
 def test_cli_refuses_a_bad_threshold_in_one_line():
-    p = subprocess.run([sys.executable, "-m", "service.cli", "fly", "--method", "peg-delayed",
-                        "--peg-delay-dynamic-pressure-psf", "-1"], cwd=REPO,
-                       capture_output=True, text=True, timeout=600)  # fmt: skip
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "service.cli",
+            "fly",
+            "--method",
+            "peg-delayed",
+            "--peg-delay-dynamic-pressure-psf",
+            "-1",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1 and "--peg-delay-dynamic-pressure-psf" in p.stderr

@@ -1,4 +1,4 @@
-"""RK4 (sim_core.rk4) and the flight loop (sim_core.flight via openloop) against references.
+"""RK4 (sim_core.sim.rk4) and the flight loop (sim_core.sim.flight via openloop) against references.
 
 * Order: a thrust-, drag- and J2-free coast integrated with `rk4_step` against the analytic
   Kepler solution (Kepler's equation E - e sin E = M solved here by Newton; perifocal state from
@@ -15,11 +15,11 @@ import math
 import numpy as np
 import pytest
 
-from sim_core import constants as C
-from sim_core.case import Case
-from sim_core.flight import END_REASONS
-from sim_core.openloop import fly_openloop
-from sim_core.rk4 import rk4_step
+from sim_core.methods.openloop import fly_openloop
+from sim_core.models import constants as C
+from sim_core.sim.case import Case
+from sim_core.sim.flight import END_REASONS
+from sim_core.sim.rk4 import rk4_step
 
 MU = C.MU_FT3_S2
 V_MECO = C.MECO_VELOCITY_NOMINAL_FPS  # 25,752.26 ft/s, thesis table 4.1
@@ -112,8 +112,10 @@ def test_meco_located_inside_the_step(nominal, dt):
     assert s.end_reason == "meco"
     miss = s.velocity_i_fps - V_MECO
     v_last = float(np.linalg.norm(res.history.velocity_eci_fps[-1]))
-    print(f"dt {dt} s: MECO at {s.meco_time_s:.6f} s, summary miss {miss:.2e} ft/s, "
-          f"state miss {v_last - V_MECO:.2e} ft/s")  # fmt: skip
+    print(
+        f"dt {dt} s: MECO at {s.meco_time_s:.6f} s, summary miss {miss:.2e} ft/s, "
+        f"state miss {v_last - V_MECO:.2e} ft/s"
+    )
     assert abs(miss) <= 0.01
     assert abs(v_last - V_MECO) <= 0.01
     t = res.history.time_s

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from sim_core.nn_network import CascadeNet, Scaling, train_lm
+from sim_core.methods.nn.network import CascadeNet, Scaling, train_lm
 
 
 @pytest.mark.parametrize(("n_in", "n_out"), [(4, 2), (2, 1)])

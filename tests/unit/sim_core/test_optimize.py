@@ -8,9 +8,10 @@ checked to tolerances, not digits.
 import numpy as np
 import pytest
 
-from sim_core import optimize, targets
-from sim_core.case import Case
-from sim_core.free_control import optimize_free
+from sim_core.methods import optimize
+from sim_core.methods.free_control import optimize_free
+from sim_core.models import targets
+from sim_core.sim.case import Case
 
 
 @pytest.fixture(scope="module")
@@ -23,8 +24,10 @@ def test_nominal_converges_inside_the_ranges(nominal):
     s = nominal.flight.summary
     assert s.end_reason == "meco"
     # the 1 s re-flight is inside eq. 4.9's ranges to the refinement tolerance
-    assert all(v <= tol for v, tol in zip(nominal.residuals.values(), optimize.REFINE_TOLERANCE,
-                                          strict=True))  # fmt: skip
+    assert all(
+        v <= tol
+        for v, tol in zip(nominal.residuals.values(), optimize.REFINE_TOLERANCE, strict=True)
+    )
     assert 50.0 - 1e-3 <= s.perigee_altitude_nmi <= 50.01 + 1e-3
     assert 100.0 - 1e-3 <= s.apogee_altitude_nmi <= 100.01 + 1e-3
     assert 375000.0 - 1.0 <= s.altitude_gd_ft <= 380000.0

@@ -1,4 +1,4 @@
-"""Apsides (sim_core.orbit) of Keplerian orbits built from known elements.
+"""Apsides (sim_core.models.orbit) of Keplerian orbits built from known elements.
 
 States are built from the elements with the perifocal formulas (Curtis, Orbital Mechanics for
 Engineering Students, Algorithm 4.5; Vallado, Fundamentals of Astrodynamics and Applications,
@@ -14,8 +14,8 @@ import math
 import numpy as np
 import pytest
 
-from sim_core import constants as C
-from sim_core.orbit import apsides
+from sim_core.models import constants as C
+from sim_core.models.orbit import apsides
 
 MU = C.MU_FT3_S2
 NMI = C.FT_PER_NMI

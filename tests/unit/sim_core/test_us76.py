@@ -21,7 +21,7 @@ below 86 km and 4-5 above).
 import numpy as np
 import pytest
 
-from sim_core.atmosphere.us76 import us76
+from sim_core.models.atmosphere.us76 import us76
 
 # --- unit conversions used to express the SI references in the function's units (exact) -------
 M_PER_FT = 0.3048

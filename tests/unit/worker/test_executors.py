@@ -24,8 +24,19 @@ def test_executor_specs_accepted(spec):
     assert Settings.from_env(executor=spec).executor == spec
 
 
-@pytest.mark.parametrize("spec", ["", "dask", "dask://host", "dask://:8786", "dask://h:0",
-                                  "dask://h:x", "tcp://h:8786", "Local"])  # fmt: skip
+@pytest.mark.parametrize(
+    "spec",
+    [
+        "",
+        "dask",
+        "dask://host",
+        "dask://:8786",
+        "dask://h:0",
+        "dask://h:x",
+        "tcp://h:8786",
+        "Local",
+    ],
+)
 def test_bad_executor_specs_refused(spec):
     with pytest.raises(ExecutorSpecError):
         parse_executor(spec)
@@ -56,9 +67,22 @@ def test_local_pool_break_is_reported_as_broken():
 
 
 def test_cli_refuses_a_bad_executor_without_traceback(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "service.cli", "worker", "--once", "--executor",
-                        "dask:127.0.0.1", "--data-dir", str(tmp_path)],
-                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "service.cli",
+            "worker",
+            "--once",
+            "--executor",
+            "dask:127.0.0.1",
+            "--data-dir",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2
     assert "field executor" in p.stderr and "dask://HOST:PORT" in p.stderr
     assert "Traceback" not in p.stderr

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from sim_core.case import Case
-from sim_core.openloop import fly_openloop
-from sim_core.results import FlightResult
+from sim_core.methods.openloop import fly_openloop
+from sim_core.sim.case import Case
+from sim_core.sim.results import FlightResult
 from worker import trajectory_log as tl
 
 TOPICS = ("/state", "/aero", "/propulsion", "/ground_track", "/events")

@@ -1,0 +1,1 @@
+"""The methods that fly a case: openloop, optimize, free_control, pc, pc_optimal, peg, nn."""

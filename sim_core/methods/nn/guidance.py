@@ -1,0 +1,379 @@
+"""Neural-network guidance (thesis 4.3, figs. 4.10-4.11), and what we add to it.
+
+The outer loop is guidance_pc's: the case's true conditions, the pitch-steered flight model,
+one guidance interval (GUIDANCE_INTERVAL_S = 1 s, thesis 4.3.3) at a held pitch command
+(`pc.fly_for`). The networks replace the inner loop (thesis fig. 4.11); every
+interval, from the current state:
+
+1. net 1 (v_R, h_gd, gamma_R, W) -> (pitch, time-to-go); its pitch is the command while its
+   time-to-go is above SWITCH_TIME_TO_GO_S (10 s);
+2. from then on (the switch is not undone), net 2 (mean perigee, mean apogee) -> pitch is the
+   command, net 1 still estimates the time-to-go, and the closing net (inputs as net 1) ->
+   (final pitch, MECO velocity) sets the MECO velocity command;
+3. once net 1's time-to-go is below one interval, the closing net's final pitch is held until
+   the inertial velocity reaches its MECO velocity.
+
+Feasibility check (thesis 4.3.1): a command further than FEASIBILITY_BOUND_DEG from the cubic
+fit of the nominal optimum's pitch history (at the same trajectory time) is replaced by the
+fit's value. The thesis gives the bound as "+-10%" of the fit in 4.3.1 and as "the +-10 deg
+bounds" in 5.4; 10% of a pitch that crosses zero near 220 s would leave no room at all, so the
+bound is the 10 deg of 5.4.
+
+Beyond the thesis (`NNOptions`; `THESIS` switches them off):
+
+* `retarget`: after the switch, a closing re-target (`retarget`) on guidance_pc's inner loop
+  (nominal models, exact Jacobians): damped Newton on (pitch, burn time) for the middles of
+  the perigee and apogee ranges, the pitch held to MECO as the thesis' final segment,
+  warm-started from net 2's pitch and net 1's time-to-go. Its pitch and MECO velocity are
+  flown, re-solved every `retarget_every_s` (3 s) from the true state (warm start: the last
+  solution), and the last one (under RETARGET_FINAL_S of burn left) is flown to MECO. A
+  failed re-solve holds the last solution; if the first fails, the networks close as in the
+  thesis. This is what puts the orbit inside the eq. 4.9 box: the networks' terminal
+  accuracy (thesis +-0.25 / +-0.40 nmi) is far coarser than the box (0.01 nmi).
+* `domain_guard`: net 1's training domain is a tube along the training trajectories
+  (`nn_model.DomainTube`: the range of altitude, flight path angle and weight in each band
+  of relative velocity). A state further than DOMAIN_LIMIT outside it before the switch is
+  flown by the predictor-corrector from there on (pc.pc_loop, warm-started from its
+  nominal solution advanced to the current time), instead of trusting an extrapolating
+  network (the thesis' 1.8% that diverged to the feasibility bounds).
+
+details["guidance"]: one entry per interval: time_s, phase ("net1", "net2", "closing",
+"retarget", "pc"; after "pc", guidance_pc's entries), pitch_command_deg,
+predicted_time_to_go_s, meco_velocity_command_fps, feasibility (True if the command was
+replaced), domain (net 1's tube distance), retarget_burn_s (burn time left).
+details["domain_guard_handover_time_s"] (HANDOVER_KEY): when the domain guard handed the flight
+to the predictor-corrector, absent if it never did; a failure after a hand-over says so.
+"""
+
+import math
+import time
+from dataclasses import dataclass
+from functools import cache, lru_cache
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from sim_core.compiled import codegen
+from sim_core.methods import pc
+from sim_core.methods.nn.model import NNModel, load_model
+from sim_core.methods.nn.training_set import GUIDANCE_INTERVAL_S, SWITCH_TIME_TO_GO_S
+from sim_core.methods.pc import GuidanceFailed
+from sim_core.models import constants as C
+from sim_core.models.aero import AeroTables
+from sim_core.models.atmosphere import profile
+from sim_core.models.dynamics import N_STATE, kinematics
+from sim_core.models.orbit import apsides_expr
+from sim_core.sim import flight, results
+from sim_core.sim.case import Case
+
+DEFAULT_MODEL_PATH = Path(__file__).parents[2] / "data" / "nn_model_default.json"
+# the shipped models by name (README: their training commands): "default", trained on the
+# Table 5.1 initial-state sigmas x 2 (wide enough for the stress preset), and the thesis' own
+# training domain (sigmas x 1), kept for nn-thesis comparisons
+MODELS = {
+    "default": DEFAULT_MODEL_PATH,
+    "thesis-1sigma": Path(__file__).parents[2] / "data" / "nn_thesis_1sigma.json",
+}
+
+
+def model_path(name_or_path: str | Path | None) -> Path:
+    """A shipped model's file by its MODELS name, else the path itself (None: the default)."""
+    if name_or_path is None:
+        return DEFAULT_MODEL_PATH
+    return MODELS.get(str(name_or_path), Path(name_or_path))
+
+
+FEASIBILITY_BOUND_DEG = 10.0
+DOMAIN_LIMIT = 2.0  # tube widths outside net 1's training tube beyond which it is not trusted
+MAX_INTERVALS = 1000
+# a domain-guard hand-over: details[HANDOVER_KEY] is its time [s]; a failure after it says so
+HANDOVER_KEY = "domain_guard_handover_time_s"
+HANDOVER_NOTE = "after the domain guard handed over to pc"
+RETARGET_MIN_S = 0.1  # shortest burn time of a closing re-target
+RETARGET_FINAL_S = 3.0  # with less burn time left, the last re-target is flown to MECO
+
+
+@dataclass(frozen=True)
+class NNOptions:
+    """Which of our additions to the thesis' NN guidance are on (module docstring)."""
+
+    feasibility: bool = True
+    retarget: bool = True
+    retarget_every_s: float = 3.0  # re-solve the closing re-target this often
+    domain_guard: bool = True
+
+
+THESIS = NNOptions(retarget=False, domain_guard=False)
+
+
+@lru_cache(maxsize=4)
+def _cached(path: str, mtime_ns: int, size: int) -> NNModel:
+    """load_model(path); the file's mtime and size are part of the cache key only."""
+    return load_model(path)
+
+
+def cached_model(path: str | Path) -> NNModel:
+    """The verified model of a file, loaded once per process while the file is unchanged."""
+    p = Path(path)
+    try:
+        st = p.stat()
+    except OSError:
+        return load_model(p)  # raises ModelError naming the file
+    return _cached(str(p), st.st_mtime_ns, st.st_size)
+
+
+@cache
+def _features() -> ca.Function:
+    """state -> (v_R [ft/s], h_gd [ft], gamma_R [deg], W [lb], perigee, apogee [nmi])."""
+    return codegen.compiled_function("nn_features", _features_fn)
+
+
+def _features_fn() -> ca.Function:
+    x = ca.SX.sym("x", N_STATE)
+    k = kinematics(x, ca.DM.zeros(profile.N_CHANNELS))  # no wind: v_R is Earth-relative
+    per, apo, _, _ = apsides_expr(x[0:3], x[3:6])
+    out = ca.vertcat(
+        k.v_r_fps,
+        k.altitude_gd_ft,
+        k.flight_path_r_rad / C.DEG,
+        x[6],
+        per / C.FT_PER_NMI,
+        apo / C.FT_PER_NMI,
+    )
+    return ca.Function("nn_features", [x], [out])
+
+
+def features(x: np.ndarray) -> np.ndarray:
+    """The networks' inputs of a state: net 1's four, then net 2's two (module docstring)."""
+    return np.asarray(_features()(x)).ravel()
+
+
+def fly_nn(
+    case: Case,
+    model: NNModel,
+    step_s: float = 1.0,
+    aero: AeroTables | None = None,
+    options: NNOptions = NNOptions(),
+    method: str = "nn",
+) -> results.FlightResult:
+    """Fly `case` with NN guidance -> FlightResult `method` (module docstring)."""
+    if not (np.isfinite(step_s) and 0.01 <= step_s <= 10.0):
+        raise ValueError("step_s: must be within 0.01..10 s")
+    if options.retarget or options.domain_guard:
+        pc.nominal_solution(aero)  # inner loop built once per process (not timed)
+    t_start = time.perf_counter()
+    p_true = flight.split_parameters(case.parameters())
+    nets = model.nets
+    fit = tuple(float(c) for c in model.pitch_fit_deg)
+    dtg = GUIDANCE_INTERVAL_S
+    x = case.initial_state()
+    segments: list[tuple[np.ndarray, float]] = []
+    log: list[dict[str, Any]] = []
+    v_meco = math.inf
+    phase = "net1"
+    held: tuple[Retarget, float] | None = None  # the last closing re-target and its time [s]
+    handover_s: float | None = None  # when the domain guard handed the flight to pc [s]
+    end = ""
+
+    def feasible(t: float, pitch_deg: float) -> tuple[float, bool]:
+        a, b, c, d = fit
+        ref = ((a * t + b) * t + c) * t + d
+        if options.feasibility and abs(pitch_deg - ref) > FEASIBILITY_BOUND_DEG:
+            return ref, True
+        return pitch_deg, False
+
+    def fly(pitch_deg: float, duration_s: float) -> str:
+        """Hold the pitch for duration_s (math.inf: until MECO); a MECO velocity command the
+        vehicle has already passed cuts off at once."""
+        nonlocal x
+        if v_meco <= float(np.linalg.norm(x[3:6])):
+            segments.append((x[None, :], pitch_deg * C.DEG))
+            return "meco"
+        if math.isinf(duration_s):
+            raw = flight.pitch_model(aero).fly(
+                x, np.array([pitch_deg * C.DEG]), v_meco, p_true, step_s
+            )
+            states, reason = raw.states, raw.end_reason
+        else:
+            states, reason = pc.fly_for(
+                x, pitch_deg * C.DEG, duration_s, v_meco, p_true, step_s, aero
+            )
+        segments.append((states, pitch_deg * C.DEG))
+        x = states[-1]
+        return reason
+
+    def command(
+        entry: dict[str, Any], phase: str, pitch_deg: float, duration_s: float, **logged: Any
+    ) -> str:
+        """Log this interval's command (guidance history) and fly it."""
+        log.append(entry | {"phase": phase, "pitch_command_deg": pitch_deg} | logged)
+        return fly(pitch_deg, duration_s)
+
+    for _ in range(MAX_INTERVALS):
+        t = float(x[7])
+        f = features(x)
+        pitch1, tgo = (float(v) for v in nets["net1"](f[None, :4])[0])
+        entry: dict[str, Any] = {"time_s": t, "predicted_time_to_go_s": tgo}
+        if phase == "net1" and tgo <= SWITCH_TIME_TO_GO_S:
+            phase = "net2"
+        domain = model.tube.distance(f[:4])
+        if phase == "net1" and options.domain_guard and domain > DOMAIN_LIMIT:
+            pitch, _ = feasible(t, math.inf)  # the thesis' fallback: the nominal pitch fit
+            entry |= {"phase": "pc", "domain": domain, "pitch_command_deg": pitch}
+            log.append(entry)
+            handover_s = t
+            try:
+                end = _pc_from_here(x, pitch * C.DEG, p_true, step_s, aero, segments, log)
+            except GuidanceFailed as exc:
+                raise GuidanceFailed(f"{HANDOVER_NOTE} at t = {t:.1f} s: {exc.reason}") from exc
+            break
+        if phase == "net1":
+            pitch, cut = feasible(t, pitch1)
+            end = command(entry, "net1", pitch, dtg, feasibility=cut, domain=domain)
+            if end:
+                break
+            continue
+        pitch2 = float(nets["net2"](f[None, 4:6])[0, 0])
+        final_pitch, v_close = (float(v) for v in nets["closing"](f[None, :4])[0])
+        if options.retarget and (held is None or t - held[1] >= options.retarget_every_s - 1e-9):
+            warm = (
+                (pitch2 * C.DEG, tgo)
+                if held is None
+                else (held[0].pitch_rad, held[0].duration_s - (t - held[1]))
+            )
+            rt = retarget(x, warm[0], warm[1], aero)
+            entry["retarget_iterations"] = rt.iterations
+            if rt.ok:
+                held = (rt, t)
+            else:
+                entry["retarget_failed"] = True  # the previous solution is held, if any
+        if held is not None:
+            rt, t_rt = held
+            v_meco = rt.v_meco_fps
+            remaining = rt.duration_s - (t - t_rt)
+            last = remaining <= RETARGET_FINAL_S  # the final re-target is flown to MECO
+            end = command(
+                entry,
+                "retarget",
+                rt.pitch_rad / C.DEG,
+                math.inf if last else dtg,
+                meco_velocity_command_fps=v_meco,
+                retarget_burn_s=remaining,
+                predicted_altitude_gd_ft=rt.altitude_ft,
+            )
+            if last or end:
+                break
+            continue
+        v_meco = v_close
+        closing = tgo <= dtg  # the closing net's final pitch, flown to MECO
+        pitch, cut = feasible(t, final_pitch if closing else pitch2)
+        end = command(
+            entry,
+            "closing" if closing else "net2",
+            pitch,
+            math.inf if closing else dtg,
+            feasibility=cut,
+            meco_velocity_command_fps=v_meco,
+        )
+        if closing or end:
+            break
+    else:
+        end = "time_limit"
+    if end != "meco":
+        where = "" if handover_s is None else f" ({HANDOVER_NOTE} at t = {handover_s:.1f} s)"
+        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s{where}")
+    r = pc.segments_result(method, segments, end, p_true, aero, log, step_s, t_start)
+    if handover_s is None:
+        return r
+    return r.model_copy(update={"details": r.details | {HANDOVER_KEY: handover_s}})
+
+
+@dataclass(frozen=True)
+class Retarget:
+    """A closing re-target: hold `pitch_rad` until the inertial velocity is `v_meco_fps`
+    (`duration_s` on nominal models) to meet the apsides; `altitude_ft` at MECO predicted."""
+
+    ok: bool
+    pitch_rad: float
+    duration_s: float
+    v_meco_fps: float
+    altitude_ft: float
+    iterations: int
+
+
+def retarget(
+    x: np.ndarray, pitch_rad: float, duration_s: float, aero: AeroTables | None = None
+) -> Retarget:
+    """Closing re-target from x on guidance_pc's inner loop (nominal models, exact
+    Jacobians): damped Newton on (pitch, burn time) for the middles of the perigee and apogee
+    ranges, the pitch held to MECO (the thesis' final-pitch segment). The geodetic altitude
+    and the flight path angle are left free and checked against eq. 4.9 by the caller."""
+    il = pc.inner_loop(aero)
+    zs = pc.Z_SCALE
+
+    def evaluate(u: np.ndarray) -> tuple[pc.Evaluation, np.ndarray, np.ndarray]:
+        c, t = u[0] * zs[0], u[1] * zs[1]
+        ev = il.eval(x, c, 0.0, np.array([c, 0.5 * t, c, 0.5 * t]))
+        j = ev.jac[:2]
+        jac = np.column_stack([j[:, 0] + j[:, 2], 0.5 * (j[:, 1] + j[:, 3])])
+        return ev, ev.r[:2], jac
+
+    u = np.array([pitch_rad / zs[0], max(duration_s, RETARGET_MIN_S) / zs[1]])
+    ev, r, jac = evaluate(u)
+    its = 0
+    while its < pc.NEWTON_MAX_ITERATIONS and ev.finite:
+        if np.max(np.abs(r)) < pc.NEWTON_TOLERANCE:
+            break
+        its += 1
+        try:
+            du = -np.linalg.solve(jac, r)
+        except np.linalg.LinAlgError:
+            break
+        f0, step = float(np.linalg.norm(r)), 1.0
+        for _ in range(pc.LINE_SEARCH_HALVINGS):
+            u_try = u + step * du
+            u_try[1] = max(u_try[1], RETARGET_MIN_S / zs[1])
+            ev_t, r_t, jac_t = evaluate(u_try)
+            if ev_t.finite and np.linalg.norm(r_t) <= (1.0 - pc.ARMIJO * step) * f0:
+                break
+            step *= 0.5
+        else:
+            break
+        u, ev, r, jac = u_try, ev_t, r_t, jac_t
+    ok = bool(ev.finite and np.max(np.abs(r)) < pc.NEWTON_TOLERANCE and ev.energy_end < 0.0)
+    return Retarget(
+        ok,
+        float(u[0] * zs[0]),
+        float(u[1] * zs[1]),
+        float(np.linalg.norm(ev.x_end[3:6])),
+        float(ev.g[2]),
+        its,
+    )
+
+
+def _pc_from_here(
+    x: np.ndarray,
+    theta_rad: float,
+    p_true: tuple[ca.DM, ca.DM],
+    step_s: float,
+    aero: AeroTables | None,
+    segments: list[tuple[np.ndarray, float]],
+    log: list[dict[str, Any]],
+) -> str:
+    """Domain-guard recovery: the predictor-corrector from x to MECO, theta flown during its
+    first interval, warm-started from its nominal solution advanced to the current time."""
+    nom = pc.nominal_solution(aero)
+    dtg = pc.guidance_interval(float(x[7]))
+    c1, c2, c3, t3 = nom.z
+    elapsed = float(x[7]) + dtg  # the sequence starts after this interval
+    if c2 - elapsed >= dtg:
+        z = np.array([c1, c2 - elapsed, c3, t3])
+    else:  # past the nominal's second segment: its last pitch over the rest, split in two
+        rest = max(c2 + t3 - elapsed, 2.0 * dtg)
+        z = np.array([c3, 0.5 * rest, c3, 0.5 * rest])
+    states, entries, end = pc.pc_loop(x, theta_rad, z, nom.c4_fps, p_true, step_s, aero)
+    segments.extend(states)
+    log.extend(entries)
+    return end

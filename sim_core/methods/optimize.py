@@ -1,0 +1,525 @@
+"""Per-case trajectory optimization (thesis 4.1, 5.2): maximum injected weight.
+
+Controls: the 10 angle-of-attack table values at constants.ALPHA_NODES_VR_FPS (-25..50 deg)
+and the inertial MECO velocity (23..29 kft/s); constraints: the ranges of eq. 4.9 on the MECO
+state (`targets.TARGETS`). Single shooting through the one flight model's right-hand side
+with RK4, so IPOPT gets exact first and second derivatives from CasADi; each NLP is built and
+compiled once per (aero database, step) and fed a case as parameters.
+
+One departure from POST2's bookkeeping, for smoothness: the NLP carries the MECO time t_f
+instead of the MECO velocity as its 11th variable and flies a fixed number N of RK4 steps of
+t_f / N (about the nominal step, 10 s by default); the MECO velocity |v_I(t_f)| is then a
+result, bounded to 23..29 kft/s by a constraint and reported as the control. With a fixed
+step and a fractional last step instead, the end state has a kink each time MECO crosses a
+step boundary, and IPOPT cycles there.
+
+Robustness without a person (what thesis 5.2 did by hand for 42 of 500 cases):
+
+1. warm start from the nominal optimum, full bounds;
+2. the thesis' fix: alpha bounds tightened to +-10 deg of the nominal;
+3. the thesis' other fix: target first (closest feasible controls), then optimize from there;
+4. homotopy: walk the case parameters from nominal to the case, adapting the step.
+
+A solve counts only if IPOPT reports success (or its acceptable level, for the model's
+piecewise-linear tables) and its end state meets eq. 4.9. A 10 s-step optimum misses eq. 4.9
+when re-flown at 1 s, so the solution is refined by defect correction: the NLP is re-solved
+with its constraints shifted by the measured (1 s re-flight - NLP) difference until the 1 s
+re-flight meets the ranges. The thesis' "non-optimal" trap (a feasible solution some 600 lb
+worse, fig. 5.3) is detected by comparing the weight with the nominal optimum's first-order
+prediction for this case (the envelope theorem on the nominal's multipliers): a shortfall over
+NON_OPTIMAL_MARGIN_LB runs the other strategies and keeps the best.
+"""
+
+import io
+import os
+import time
+from dataclasses import dataclass, field
+from functools import cache, cached_property
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from sim_core.compiled import codegen, disk_cache
+from sim_core.models import constants as C
+from sim_core.models import targets
+from sim_core.models.aero import AeroTables
+from sim_core.models.atmosphere import profile
+from sim_core.models.dynamics import N_MULT, N_STATE, atmosphere_at
+from sim_core.sim import flight, results
+from sim_core.sim.case import Case
+from sim_core.sim.rk4 import rk4_step
+
+ALPHA_BOUNDS_DEG = (-25.0, 50.0)
+MECO_VELOCITY_BOUNDS_FPS = (23000.0, 29000.0)
+MECO_TIME_BOUNDS_S = (100.0, 600.0)
+TIGHT_BOUND_DEG = 10.0  # thesis 5.2: bounds of +-10 deg about the nominal
+NON_OPTIMAL_MARGIN_LB = 150.0
+HOMOTOPY_FIRST_STEP = 0.25
+HOMOTOPY_MIN_STEP = 1.0 / 64.0
+HOMOTOPY_MAX_SOLVES = 16
+REFINE_ITERATIONS = 4
+# residual outside the eq. 4.9 ranges accepted after refinement (nmi, nmi, ft, deg)
+REFINE_TOLERANCE = np.array([1e-4, 1e-4, 1.0, 1e-4])
+G_SCALE = np.array([1.0, 1.0, 1000.0, 1.0, 1000.0])  # nmi, nmi, kft, deg, kft/s
+W_SCALE_LB = 1.0e4
+T_SCALE_S = 100.0
+N_ALPHA = len(C.ALPHA_NODES_VR_FPS)
+N_Z = N_ALPHA + 1
+N_G = len(targets.NAMES) + 1
+N_P = N_STATE + N_MULT + profile.N_PARAMETERS + len(targets.NAMES)
+
+
+@dataclass(frozen=True)
+class Controls:
+    """Alpha table [deg] at the thesis' relative-velocity nodes and the MECO velocity."""
+
+    alpha_table_deg: tuple[float, ...]
+    meco_velocity_fps: float
+
+
+THESIS_NOMINAL = Controls(C.ALPHA_TABLE_NOMINAL_DEG, C.MECO_VELOCITY_NOMINAL_FPS)
+
+
+@dataclass
+class Attempt:
+    """One IPOPT solve: strategy, outcome, iterations, wall time."""
+
+    strategy: str
+    status: str
+    success: bool
+    iterations: int
+    wall_time_s: float
+    injected_weight_lb: float = float("nan")
+
+
+@dataclass
+class Optimum:
+    """The outcome of `optimize_case`: converged or not, and why."""
+
+    converged: bool
+    reason: str
+    controls: Controls
+    flight: results.FlightResult | None
+    injected_weight_step_lb: float  # at the optimization step
+    residuals: dict[str, float]  # distance outside the eq. 4.9 ranges at 1 s (0 = inside)
+    attempts: list[Attempt] = field(default_factory=list)
+    iterations: int = 0
+    solve_time_s: float = 0.0
+    predicted_weight_lb: float = float("nan")
+    suspect_non_optimal: bool = False
+
+
+class TableProblem:
+    """The NLP of thesis 4.1 for one aero database and one nominal integration step.
+
+    Variables z = (alpha nodes [rad], t_f [100 s]); parameters p = (x0, multipliers,
+    atmosphere, constraint bias); constraints g = (TARGETS + bias, |v_f|) scaled by G_SCALE.
+    """
+
+    def __init__(self, aero: AeroTables | None, dt_s: float) -> None:
+        self.model = flight.table_model(aero)
+        self.dt_s = dt_s
+        nominal = Case()
+        raw = self.model.fly(
+            nominal.initial_state(),
+            np.radians(C.ALPHA_TABLE_NOMINAL_DEG),
+            C.MECO_VELOCITY_NOMINAL_FPS,
+            nominal.parameters(),
+            dt_s,
+        )
+        self.n_steps = max(1, round(float(raw.states[-1, 7]) / dt_s))
+        # what determines the compiled NLP besides sim_core's code
+        self.key = f"{self.model.key} dt={dt_s!r} n={self.n_steps}"
+        self.lbg = np.r_[targets.LOWER, MECO_VELOCITY_BOUNDS_FPS[0]] / G_SCALE
+        self.ubg = np.r_[targets.UPPER, MECO_VELOCITY_BOUNDS_FPS[1]] / G_SCALE
+        self.opts: dict[str, Any] = {
+            "ipopt.print_level": int(os.environ.get("ASCENT_IPOPT_PRINT", "0")),
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.max_iter": 150,
+            "ipopt.tol": 1e-8,
+            "ipopt.constr_viol_tol": 1e-7,
+            # The thesis' model is piecewise smooth (linear table interpolation, alpha-table
+            # hinges, throttle limit): near an optimum IPOPT can cycle between kinks at a
+            # dual infeasibility of ~1e-3 with the objective fixed to 1e-6 (0.05 lb). Accept
+            # that level when the constraints hold tightly and the objective has stopped.
+            "ipopt.acceptable_iter": 4,
+            "ipopt.acceptable_tol": 1e-2,
+            "ipopt.acceptable_dual_inf_tol": 1e-2,
+            "ipopt.acceptable_constr_viol_tol": 1e-7,
+            "ipopt.acceptable_obj_change_tol": 1e-6,
+        }
+        self.end_state = codegen.compiled_function(
+            "table_end_state",
+            lambda: ca.Function(
+                "table_end_state", [self._graph["z"], self._graph["p"]], [self._graph["x"]]
+            ),
+            self.key,
+        )
+        self.optimizer, self.lagrangian_grad = codegen.compiled_nlpsol(
+            "table_opt", self._optimize_nlp, self.opts, self.key
+        )
+        self._targeter: ca.Function | None = None
+
+    @cached_property
+    def _graph(self) -> dict[str, Any]:
+        """The NLP's MX graph: variables z, parameters p, end state x, constraints g (built
+        only when a compiled library is missing)."""
+        z = ca.MX.sym("z", N_Z)
+        p = ca.MX.sym("p", N_P)
+        x0 = p[:N_STATE]
+        mult = p[N_STATE : N_STATE + N_MULT]
+        atm = p[N_STATE + N_MULT : N_STATE + N_MULT + profile.N_PARAMETERS]
+        bias = p[N_P - len(targets.NAMES) :]
+        alpha, h = z[:N_ALPHA], z[N_ALPHA] * T_SCALE_S / self.n_steps
+
+        def f(xx: Any) -> Any:
+            return self.model.rhs(xx, alpha, mult, atmosphere_at(xx, atm))
+
+        x = x0
+        for _ in range(self.n_steps):
+            x = rk4_step(f, x, h)
+        g = ca.vertcat(targets.TARGETS(x) + bias, ca.norm_2(x[3:6])) / G_SCALE
+        return {"z": z, "p": p, "x": x, "g": g}
+
+    def _optimize_nlp(self) -> dict[str, Any]:
+        gr = self._graph
+        return {"x": gr["z"], "p": gr["p"], "f": -gr["x"][6] / W_SCALE_LB, "g": gr["g"]}
+
+    def _target_nlp(self) -> dict[str, Any]:
+        gr = self._graph
+        z_ref = ca.MX.sym("z_ref", N_Z)
+        return {
+            "x": gr["z"],
+            "p": ca.vertcat(gr["p"], z_ref),
+            "f": ca.sumsqr(gr["z"] - z_ref),
+            "g": gr["g"],
+        }
+
+    @property
+    def targeter(self) -> ca.Function:
+        """Feasibility NLP: closest controls to a reference that meet the constraints."""
+        if self._targeter is None:
+            self._targeter, _ = codegen.compiled_nlpsol(
+                "table_target", self._target_nlp, self.opts, self.key
+            )
+        return self._targeter
+
+    def z_from(self, c: Controls, case_p: Any, x0: np.ndarray) -> np.ndarray:
+        """NLP variables for given controls: the MECO time from a flight at the NLP's step."""
+        raw = self.model.fly(
+            x0, np.radians(c.alpha_table_deg), c.meco_velocity_fps, case_p, self.dt_s
+        )
+        return np.r_[np.radians(c.alpha_table_deg), float(raw.states[-1, 7]) / T_SCALE_S]
+
+    def controls(self, z: np.ndarray, p: np.ndarray) -> tuple[Controls, np.ndarray]:
+        """(Controls, end state) of NLP variables z for parameters p."""
+        xf = np.asarray(self.end_state(z, p)).ravel()
+        alpha = tuple(float(a) for a in np.degrees(z[:N_ALPHA]))
+        return Controls(alpha, float(np.linalg.norm(xf[3:6]))), xf
+
+    def bounds(self, center: Controls | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds: the thesis' box, or +-TIGHT_BOUND_DEG about `center`."""
+        lo = np.full(N_ALPHA, ALPHA_BOUNDS_DEG[0])
+        hi = np.full(N_ALPHA, ALPHA_BOUNDS_DEG[1])
+        if center is not None:
+            a = np.asarray(center.alpha_table_deg)
+            lo = np.maximum(lo, a - TIGHT_BOUND_DEG)
+            hi = np.minimum(hi, a + TIGHT_BOUND_DEG)
+        return (
+            np.r_[np.radians(lo), MECO_TIME_BOUNDS_S[0] / T_SCALE_S],
+            np.r_[np.radians(hi), MECO_TIME_BOUNDS_S[1] / T_SCALE_S],
+        )
+
+    def solve(
+        self, solver: str, z0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]
+    ) -> tuple[np.ndarray, dict[str, Any], np.ndarray, float]:
+        """One IPOPT run -> (z, stats, constraint multipliers, wall time)."""
+        fn = self.optimizer if solver == "optimize" else self.targeter
+        pp = p if solver == "optimize" else np.r_[p, z0]
+        t0 = time.perf_counter()
+        sol = fn(x0=z0, p=pp, lbx=bounds[0], ubx=bounds[1], lbg=self.lbg, ubg=self.ubg)
+        wall = time.perf_counter() - t0
+        return np.asarray(sol["x"]).ravel(), fn.stats(), np.asarray(sol["lam_g"]).ravel(), wall
+
+    def weight_sensitivity(self, z: np.ndarray, p: np.ndarray, lam_g: np.ndarray) -> np.ndarray:
+        """d(optimal injected weight)/dp [lb per parameter unit] at an optimum (envelope
+        theorem: the gradient in p of the Lagrangian f + lam_g' g)."""
+        out = self.lagrangian_grad(z, p, 1.0, lam_g)
+        return -W_SCALE_LB * np.asarray(out[3]).ravel()
+
+
+@cache
+def problem(aero: AeroTables | None = None, dt_s: float = 10.0) -> TableProblem:
+    """The NLP for (aero, step), built once per process."""
+    return TableProblem(aero, dt_s)
+
+
+def nlp_parameters(case: Case, bias: np.ndarray | None = None) -> np.ndarray:
+    """The NLP parameter vector of a case: x0, multipliers, atmosphere, constraint bias."""
+    b = np.zeros(len(targets.NAMES)) if bias is None else bias
+    return np.r_[case.initial_state(), case.parameters(), b]
+
+
+def range_residuals(g: np.ndarray) -> dict[str, float]:
+    """How far each target lies outside its eq. 4.9 range (0 inside) in its own unit."""
+    lo, hi = np.array(targets.LOWER), np.array(targets.UPPER)
+    miss = np.maximum(lo - g, 0.0) + np.maximum(g - hi, 0.0)
+    return {name: float(m) for name, m in zip(targets.NAMES, miss, strict=True)}
+
+
+@dataclass(frozen=True)
+class NominalOptimum:
+    """The nominal optimum and its sensitivities, the warm start of every case."""
+
+    z: np.ndarray
+    controls: Controls
+    weight_lb: float
+    p: np.ndarray
+    dweight_dp: np.ndarray
+    bias_1s: np.ndarray  # 1 s re-flight minus NLP targets at the nominal optimum
+
+
+@cache
+def nominal_optimum(aero: AeroTables | None = None, dt_s: float = 10.0) -> NominalOptimum:
+    """The nominal optimum: solved once, then read from the disk cache
+    (`sim_core.compiled.disk_cache`, keyed by the sources, library versions, aero tables and
+    step) by every process."""
+    parts = (aero.digest if aero else "standin", float(dt_s))
+    return disk_cache.cached(
+        "nominal_optimum",
+        parts,
+        lambda: _solve_nominal(aero, dt_s),
+        _encode_nominal,
+        _decode_nominal,
+    )
+
+
+def _encode_nominal(nom: NominalOptimum) -> bytes:
+    buf = io.BytesIO()
+    np.savez(
+        buf,
+        z=nom.z,
+        alpha_table_deg=nom.controls.alpha_table_deg,
+        meco_velocity_fps=nom.controls.meco_velocity_fps,
+        weight_lb=nom.weight_lb,
+        p=nom.p,
+        dweight_dp=nom.dweight_dp,
+        bias_1s=nom.bias_1s,
+    )
+    return buf.getvalue()
+
+
+def _decode_nominal(payload: bytes) -> NominalOptimum:
+    a = np.load(io.BytesIO(payload), allow_pickle=False)
+    controls = Controls(
+        tuple(float(x) for x in a["alpha_table_deg"]), float(a["meco_velocity_fps"])
+    )
+    return NominalOptimum(
+        a["z"], controls, float(a["weight_lb"]), a["p"], a["dweight_dp"], a["bias_1s"]
+    )
+
+
+def _solve_nominal(aero: AeroTables | None, dt_s: float) -> NominalOptimum:
+    """Solve the nominal case from the thesis' Table 4.1 (targeting first if needed)."""
+    prob = problem(aero, dt_s)
+    p = nlp_parameters(Case())
+    z0 = prob.z_from(THESIS_NOMINAL, p[N_STATE:-4], p[:N_STATE])
+    z, stats, lam_g, _ = prob.solve("optimize", z0, p, prob.bounds())
+    if not stats["success"]:
+        z_t, _, _, _ = prob.solve("target", z0, p, prob.bounds())
+        z, stats, lam_g, _ = prob.solve("optimize", z_t, p, prob.bounds())
+    if not stats["success"]:
+        raise RuntimeError(f"nominal optimization failed: {stats['return_status']}")
+    c, xf = prob.controls(z, p)
+    raw = prob.model.fly(
+        p[:N_STATE], np.radians(c.alpha_table_deg), c.meco_velocity_fps, p[N_STATE:-4], 1.0
+    )
+    bias = (
+        np.asarray(targets.TARGETS(raw.states[-1])).ravel()
+        - np.asarray(targets.TARGETS(xf)).ravel()
+    )
+    return NominalOptimum(z, c, float(xf[6]), p, prob.weight_sensitivity(z, p, lam_g), bias)
+
+
+def optimize_case(
+    case: Case,
+    aero: AeroTables | None = None,
+    dt_s: float = 10.0,
+    check_step_s: float = 1.0,
+    start: Controls | None = None,
+) -> Optimum:
+    """Optimize one case; converged only if the `check_step_s` re-flight meets eq. 4.9."""
+    t_start = time.perf_counter()
+    prob = problem(aero, dt_s)
+    nom = nominal_optimum(aero, dt_s)
+    # start with the nominal's 1 s defect correction: usually one refinement less
+    p = nlp_parameters(case, nom.bias_1s if check_step_s == 1.0 else None)
+    case_p = flight.split_parameters(p[N_STATE:-4])
+    x0 = p[:N_STATE]
+    predicted = nom.weight_lb + float(nom.dweight_dp @ (p - nom.p))
+    z_start = nom.z if start is None else prob.z_from(start, case_p, x0)
+    attempts: list[Attempt] = []
+    best: tuple[float, np.ndarray] | None = None
+
+    def run(
+        strategy: str,
+        solver: str,
+        z0: np.ndarray,
+        pp: np.ndarray,
+        bounds: tuple[np.ndarray, np.ndarray],
+    ) -> tuple[np.ndarray, bool]:
+        z, stats, _, wall = prob.solve(solver, z0, pp, bounds)
+        ok = bool(stats["success"])
+        a = Attempt(strategy, str(stats["return_status"]), ok, int(stats["iter_count"]), wall)
+        attempts.append(a)
+        return z, ok
+
+    def consider(z: np.ndarray) -> bool:
+        """Record z if its end state meets the ranges; True if it is good enough."""
+        nonlocal best
+        _, xf = prob.controls(z, p)
+        g = (
+            np.asarray(targets.TARGETS(xf)).ravel() + p[-len(targets.NAMES) :]
+        )  # as the NLP saw them
+        if not np.all(np.isfinite(xf)) or max(range_residuals(g).values()) > 1e-4:
+            attempts[-1].success = False
+            attempts[-1].status += " (end state outside eq. 4.9)"
+            return False
+        w = float(xf[6])
+        attempts[-1].injected_weight_lb = w
+        if best is None or w > best[0]:
+            best = (w, z)
+        return w >= predicted - NON_OPTIMAL_MARGIN_LB
+
+    strategies = (
+        lambda: run("warm start, full bounds", "optimize", z_start, p, prob.bounds()),
+        lambda: run("alpha bounds +-10 deg", "optimize", z_start, p, prob.bounds(nom.controls)),
+        lambda: _target_then_optimize(run, z_start, p, prob),
+        lambda: _homotopy(run, nom, p, prob),
+    )
+    for strategy in strategies:
+        z, ok = strategy()
+        if ok and consider(z):
+            break
+    solve_time = time.perf_counter() - t_start
+    if best is None:
+        why = "; ".join(f"{a.strategy}: {a.status}" for a in attempts)
+        return Optimum(
+            False,
+            "no strategy converged: " + why,
+            prob.controls(z_start, p)[0],
+            None,
+            float("nan"),
+            {},
+            attempts,
+            sum(a.iterations for a in attempts),
+            solve_time,
+            predicted,
+        )
+    w_step, z_best = best
+    z_ref, raw_check = _refine(prob, run, z_best, p, case_p, x0, check_step_s)
+    g_check = np.asarray(targets.TARGETS(raw_check.states[-1])).ravel()
+    controls, _ = prob.controls(z_ref, p)
+    fl = _flight_result(prob.model, case_p, controls, raw_check, check_step_s)
+    inside = fl.summary.in_target_box
+    reason = (
+        "converged"
+        if inside
+        else (f"{check_step_s:g} s re-flight outside the eq. 4.9 box after refinement")
+    )
+    return Optimum(
+        converged=inside,
+        reason=reason,
+        controls=controls,
+        flight=fl,
+        injected_weight_step_lb=w_step,
+        residuals=range_residuals(g_check),
+        attempts=attempts,
+        iterations=sum(a.iterations for a in attempts),
+        solve_time_s=time.perf_counter() - t_start,
+        predicted_weight_lb=predicted,
+        suspect_non_optimal=w_step < predicted - NON_OPTIMAL_MARGIN_LB,
+    )
+
+
+def _target_then_optimize(
+    run: Any, z0: np.ndarray, p: np.ndarray, prob: TableProblem
+) -> tuple[np.ndarray, bool]:
+    z_t, ok = run("target (feasibility)", "target", z0, p, prob.bounds())
+    if not ok:
+        return z_t, False
+    z, ok = run("target, then optimize", "optimize", z_t, p, prob.bounds())
+    return z, ok
+
+
+def _homotopy(
+    run: Any, nom: NominalOptimum, p: np.ndarray, prob: TableProblem
+) -> tuple[np.ndarray, bool]:
+    """Walk the parameters from nominal to the case: the step doubles after a success and
+    halves after a failure (from HOMOTOPY_FIRST_STEP down to HOMOTOPY_MIN_STEP)."""
+    z, lam, step = nom.z, 0.0, HOMOTOPY_FIRST_STEP
+    for _ in range(HOMOTOPY_MAX_SOLVES):
+        target = min(1.0, lam + step)
+        z_new, ok = run(
+            f"homotopy {target:.3f}", "optimize", z, nom.p + target * (p - nom.p), prob.bounds()
+        )
+        if ok:
+            z, lam, step = z_new, target, 2.0 * step
+            if lam >= 1.0:
+                return z, True
+        else:
+            step *= 0.5
+            if step < HOMOTOPY_MIN_STEP:
+                break
+    return z, False
+
+
+def _refine(
+    prob: TableProblem,
+    run: Any,
+    z: np.ndarray,
+    p: np.ndarray,
+    case_p: Any,
+    x0: np.ndarray,
+    check_step_s: float,
+) -> tuple[np.ndarray, flight.RawFlight]:
+    """Defect correction: shift the NLP's constraints by the check-step miss and re-solve."""
+    raw = None
+    for k in range(REFINE_ITERATIONS + 1):
+        c, xf = prob.controls(z, p)
+        raw = prob.model.fly(
+            x0, np.radians(c.alpha_table_deg), c.meco_velocity_fps, case_p, check_step_s
+        )
+        g_c = np.asarray(targets.TARGETS(raw.states[-1])).ravel()
+        miss = np.array(list(range_residuals(g_c).values()))
+        if raw.end_reason != "meco" or np.all(miss <= REFINE_TOLERANCE) or k == REFINE_ITERATIONS:
+            break
+        bias = g_c - np.asarray(targets.TARGETS(xf)).ravel()
+        pb = p.copy()
+        pb[-len(targets.NAMES) :] = bias
+        z_new, ok = run(f"refine at {check_step_s:g} s", "optimize", z, pb, prob.bounds())
+        if not ok:
+            break
+        z = z_new
+    assert raw is not None
+    return z, raw
+
+
+def _flight_result(
+    model: flight.FlightModel, case_p: Any, c: Controls, raw: flight.RawFlight, step_s: float
+) -> results.FlightResult:
+    sp = np.radians(c.alpha_table_deg)
+    hist = model.histories(raw.states, sp, case_p)
+    return results.flight_result(
+        "optimize",
+        raw,
+        hist,
+        0.0,
+        {
+            "alpha_table_deg": list(c.alpha_table_deg),
+            "meco_velocity_command_fps": c.meco_velocity_fps,
+            "step_s": step_s,
+        },
+    )

@@ -1,0 +1,528 @@
+"""pc-optimal (not in the thesis): the predictor-corrector of `guidance_pc` with an inner loop
+that maximizes the injected weight over a piecewise-linear pitch law.
+
+Same outer loop, latency and nominal-only inner loop as `pc.fly_pc`. The inner
+problem: after the current interval, pitch linear in time between OPT_N_NODES equally spaced
+nodes over the remaining burn time T (a variable; MECO velocity = |v(T)| a result), maximum
+injected weight subject to the eq. 4.9 ranges shrunk by OPT_RANGE_MARGIN of their
+half-widths (room for the outer loop's departures from the nominal models). The outer loop
+flies the law itself, sampled at the middle of each outer RK4 step, so each interval's command
+is a pitch and a pitch rate.
+
+Solving it (README, "pc-optimal"): IPOPT with exact Hessian every OPT_REOPTIMIZE_EVERY-th
+interval; between, the previous optimum shifted by one interval is corrected by Newton steps
+on the KKT system of its active constraints with the Lagrangian Hessian of the last IPOPT
+optimum (`OptimalInnerLoop.retarget`: a few constraint Jacobians, no Hessian), which meets the
+active ranges again and keeps the law stationary to first order. IPOPT takes over whenever
+those steps fail (active set changed, step too long, no convergence).
+
+Guess check (issue 17): with the apsides and the altitude inside their ranges, the MECO flight
+path angle is fixed up to its sign, so the feasible set has an ascending branch (MECO before
+apogee, eq. 4.9's flight path angle range) and a descending one, which no continuous path
+inside the other ranges connects. A guess predicting MECO on the descending side (e.g. the
+nominal law from a high, shallow start) leads IPOPT's restoration phase to the point of local
+infeasibility there ("Infeasible_Problem_Detected"); such a guess is first biased up in pitch
+until it predicts the ascending side (`ascending_guess`).
+"""
+
+import math
+import time
+from functools import cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from sim_core.compiled import codegen
+from sim_core.methods.pc import (
+    CONVERGED_STATUSES,
+    MAX_FAILED_INTERVALS,
+    MAX_INTERVALS,
+    MIN_TIME_TO_GO_S,
+    N_SEG1,
+    PITCH_LIMITS_DEG,
+    PITCH_SCALE_RAD,
+    TIME_MAX_S,
+    W_SCALE_LB,
+    GuidanceFailed,
+    _fly_law,
+    guidance_interval,
+)
+from sim_core.models import constants as C
+from sim_core.models import targets
+from sim_core.models.aero import AeroTables
+from sim_core.models.dynamics import N_MULT, N_STATE, atmosphere_at
+from sim_core.sim import flight, results
+from sim_core.sim.case import Case
+
+OPT_N_NODES = 6
+OPT_N_STEPS = 40  # RK4 steps of T / OPT_N_STEPS, a multiple of OPT_N_NODES - 1
+# fraction of each eq. 4.9 half-width kept free (perigee, apogee, altitude, FPA): the apsides
+# miss by ~0.005 nmi at MECO from inner/outer discretization differences, the altitude by < 1 ft
+OPT_RANGE_MARGIN = np.array([0.9, 0.9, 0.05, 0.0])
+OPT_G_SCALE = np.array([1.0, 1.0, 1000.0, 1.0])  # nmi, nmi, kft, deg
+OPT_PITCH_BOUND_DEG = 15.0  # +- about the warm start
+OPT_T_BOUNDS_S = (1.0, TIME_MAX_S)
+OPT_IPOPT_MAX_ITERATIONS = 200
+# first guess: the pitch history of the thesis' nominal alpha table flown open loop, sampled at
+# the nodes (0, 56, 111, 167, 222, 278 s)
+OPT_NOMINAL_GUESS_DEG = (37.7, 34.3, 25.5, 14.7, 0.5, -8.0)
+OPT_NOMINAL_GUESS_T_S = 278.0
+RK4_STAGES = (0.0, 0.5, 0.5, 1.0)
+OPT_WARM_OPTIONS: dict[str, object] = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.warm_start_bound_push": 1e-6,
+    "ipopt.warm_start_mult_bound_push": 1e-6,
+    "ipopt.mu_init": 1e-5,
+}
+# --- re-optimization schedule and Newton re-targeting (README, "pc-optimal") -----------------
+OPT_REOPTIMIZE_EVERY = 1_000_000  # IPOPT every k-th interval (1: every interval)
+OPT_NEWTON_MAX_ITERATIONS = 4
+OPT_HESSIAN_EVERY = 1_000_000  # Lagrangian Hessian re-evaluated every m-th Newton interval
+OPT_NEWTON_TOLERANCE = 1e-4  # active-constraint residual, scaled (1e-4 nmi: 1/45 of the margin)
+OPT_NEWTON_MAX_STEP = 0.5  # scaled: 5 deg of pitch, 50 s of T; longer -> IPOPT
+# active constraint: |lam_g| above this fraction of the largest (IPOPT leaves ~1e-8 on the
+# inactive flight path angle range, ~1e-3 on the active ones)
+OPT_ACTIVE_MULTIPLIER_RATIO = 1e-3
+# --- guess check (issue 17) ---------------------------------------------------------------------
+OPT_GUESS_FPA_DEG = 0.5  # a descending guess is biased up until it predicts this MECO FPA
+OPT_GUESS_BIAS_DEG = (1.0, 2.0, 4.0, 8.0, 16.0)  # tried in turn (the last one if none does)
+
+_WEIGHT = N_STATE - 2
+_FPA = 3
+
+
+def _stage_weights(n_steps: int, n_nodes: int) -> np.ndarray:
+    """Weights (n_steps, 4 stages, n_nodes) of the node values in the pitch at each RK4 stage
+    of a piecewise-linear law over [0, T] sampled at RK4 steps of T / n_steps."""
+    w = np.zeros((n_steps, len(RK4_STAGES), n_nodes))
+    for j in range(n_steps):
+        for k, c in enumerate(RK4_STAGES):
+            s = (j + c) / n_steps * (n_nodes - 1)
+            i = min(int(s), n_nodes - 2)
+            w[j, k, i] = i + 1 - s
+            w[j, k, i + 1] = s - i
+    return w
+
+
+def law_pitch(nodes_rad: np.ndarray, T_s: float, tau_s: float) -> float:
+    """Pitch [rad] of the piecewise-linear law at tau [s] after its start (held beyond T)."""
+    grid = np.linspace(0.0, T_s, len(nodes_rad))
+    return float(np.interp(tau_s, grid, nodes_rad))
+
+
+def _shift_law(u: np.ndarray, dt_s: float) -> np.ndarray:
+    """The law (nodes [rad], T [s]) restarted dt later: re-sampled on the shorter span."""
+    nodes, T = u[:-1], float(u[-1])
+    T_new = max(T - dt_s, OPT_T_BOUNDS_S[0])
+    tau = dt_s + np.linspace(0.0, T_new, len(nodes))
+    return np.r_[[law_pitch(nodes, T, t) for t in tau], T_new]
+
+
+class OptimalInnerLoop:
+    """Inner loop of pc-optimal, nominal models baked in: variables (node pitches [rad] /
+    PITCH_SCALE_RAD, T / T_SCALE_S), parameters (x, pitch at the start and end of the
+    current interval [rad], dtg [s], warm start u_ref), IPOPT with exact Hessian; Newton
+    re-targeting between optima (`retarget`)."""
+
+    T_SCALE_S = 100.0
+
+    def __init__(self, aero: AeroTables | None) -> None:
+        self.model = flight.pitch_model(aero)
+        nominal = Case().parameters()
+        mult = ca.DM(nominal[:N_MULT])
+        atm = ca.DM(nominal[N_MULT:].tolist())
+        n_u = OPT_N_NODES + 1
+        u = ca.MX.sym("u", n_u)
+        p = ca.MX.sym("p", N_STATE + 3 + n_u)
+        x0, pa, pb, dtg = p[:N_STATE], p[N_STATE], p[N_STATE + 1], p[N_STATE + 2]
+        nodes = u[:OPT_N_NODES] * PITCH_SCALE_RAD
+        T = u[OPT_N_NODES] * self.T_SCALE_S
+
+        def f(xx: Any, pitch: Any) -> Any:
+            return self.model.rhs(xx, pitch, mult, atmosphere_at(xx, atm))
+
+        def rk4_varying(xx: Any, h: Any, pitches: list[Any]) -> Any:
+            k1 = f(xx, pitches[0])
+            k2 = f(xx + 0.5 * h * k1, pitches[1])
+            k3 = f(xx + 0.5 * h * k2, pitches[2])
+            k4 = f(xx + h * k3, pitches[3])
+            return xx + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+        x = x0
+        for j in range(N_SEG1):
+            stages = [pa + (pb - pa) * (j + c) / N_SEG1 for c in RK4_STAGES]
+            x = rk4_varying(x, dtg / N_SEG1, stages)
+        w = _stage_weights(OPT_N_STEPS, OPT_N_NODES)
+        for j in range(OPT_N_STEPS):
+            stages = [ca.dot(ca.DM(w[j, k]), nodes) for k in range(len(RK4_STAGES))]
+            x = rk4_varying(x, T / OPT_N_STEPS, stages)
+        g = targets.TARGETS(x)
+        self.end = codegen.compiled(ca.Function("pco_end", [u, p], [x, g]))
+        lo = np.array(targets.LOWER)
+        hi = np.array(targets.UPPER)
+        half = 0.5 * (hi - lo)
+        self.lbg = (lo + OPT_RANGE_MARGIN * half) / OPT_G_SCALE
+        self.ubg = (hi - OPT_RANGE_MARGIN * half) / OPT_G_SCALE
+        opts: dict[str, Any] = {
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.max_iter": OPT_IPOPT_MAX_ITERATIONS,
+            "ipopt.tol": 1e-8,
+            "ipopt.constr_viol_tol": 1e-6,
+            "ipopt.acceptable_iter": 4,
+            "ipopt.acceptable_tol": 1e-3,
+            "ipopt.acceptable_obj_change_tol": 1e-7,
+        }
+        nlp = {"x": u, "p": p, "f": -x[_WEIGHT] / W_SCALE_LB, "g": g / OPT_G_SCALE}
+        self.solver, _ = codegen.compiled_nlpsol("pco_optimum", nlp, opts)
+        # warm-started variant: the previous interval's multipliers (primal-dual warm start)
+        self.warm_solver, _ = codegen.compiled_nlpsol("pco_optimum", nlp, opts | OPT_WARM_OPTIONS)
+        # the solver's compiled derivatives, for the Newton re-targeting
+        self.jac_g = self.solver.get_function("nlp_jac_g")  # (u, p) -> (g, dg/du)
+        self.grad_f = self.solver.get_function("nlp_grad_f")  # (u, p) -> (f, df/du)
+        self.hess_l = self.solver.get_function("nlp_hess_l")  # (u, p, lam_f, lam_g) -> triu
+        self.lam_g: np.ndarray | None = None  # multipliers of the last optimum (or Newton)
+        self.hessian: np.ndarray | None = None  # Lagrangian Hessian at the last IPOPT optimum
+
+    def scaled(self, law: np.ndarray) -> np.ndarray:
+        """The NLP variables u of a law (nodes [rad], T [s])."""
+        return np.r_[law[:-1] / PITCH_SCALE_RAD, law[-1] / self.T_SCALE_S]
+
+    def law(self, u: np.ndarray) -> np.ndarray:
+        """The law (nodes [rad], T [s]) of NLP variables u."""
+        return np.r_[u[:-1] * PITCH_SCALE_RAD, u[-1] * self.T_SCALE_S]
+
+    def _bounds(self, law: np.ndarray, wide: bool) -> tuple[np.ndarray, np.ndarray]:
+        b = (PITCH_LIMITS_DEG[1] - PITCH_LIMITS_DEG[0] if wide else OPT_PITCH_BOUND_DEG) * C.DEG
+        lim = np.array(PITCH_LIMITS_DEG) * C.DEG
+        lo = np.r_[
+            np.maximum(law[:-1] - b, lim[0]) / PITCH_SCALE_RAD, OPT_T_BOUNDS_S[0] / self.T_SCALE_S
+        ]
+        hi = np.r_[
+            np.minimum(law[:-1] + b, lim[1]) / PITCH_SCALE_RAD, OPT_T_BOUNDS_S[1] / self.T_SCALE_S
+        ]
+        return lo, hi
+
+    def predict(
+        self, x: np.ndarray, pa: float, pb: float, dtg: float, law: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(end state, TARGETS of it) of a law from x (nominal models)."""
+        u = self.scaled(law)
+        xe, g = self.end(u, np.r_[x, pa, pb, dtg, u])
+        return np.asarray(xe).ravel(), np.asarray(g).ravel()
+
+    def solve(
+        self,
+        x: np.ndarray,
+        pa: float,
+        pb: float,
+        dtg: float,
+        law: np.ndarray,
+        wide: bool = False,
+        warm: bool = False,
+    ) -> tuple[bool, np.ndarray, np.ndarray, int, str]:
+        """IPOPT -> (ok, law (nodes [rad], T [s]), end state, iterations, status); `warm`:
+        start from the last multipliers too. A converged solve stores its multipliers and the
+        Lagrangian Hessian there for `retarget`."""
+        lo, hi = self._bounds(law, wide)
+        u0 = np.minimum(np.maximum(self.scaled(law), lo), hi)
+        pp = np.r_[x, pa, pb, dtg, u0]
+        solver = self.solver
+        kw: dict[str, Any] = {}
+        if warm and self.lam_g is not None:
+            solver = self.warm_solver
+            kw = {"lam_x0": np.zeros(len(u0)), "lam_g0": self.lam_g}
+        sol = solver(x0=u0, p=pp, lbx=lo, ubx=hi, lbg=self.lbg, ubg=self.ubg, **kw)
+        st = solver.stats()
+        uu = np.asarray(sol["x"]).ravel()
+        xe = np.asarray(self.end(uu, pp)[0]).ravel()
+        ok = st["return_status"] in CONVERGED_STATUSES and bool(np.all(np.isfinite(xe)))
+        if ok:
+            self.lam_g = np.asarray(sol["lam_g"]).ravel()
+            self.refresh_hessian(x, pa, pb, dtg, self.law(uu))
+        return ok, self.law(uu), xe, int(st["iter_count"]), str(st["return_status"])
+
+    def refresh_hessian(
+        self, x: np.ndarray, pa: float, pb: float, dtg: float, law: np.ndarray
+    ) -> None:
+        """The Lagrangian Hessian (dense, symmetric) at `law` with the current multipliers."""
+        assert self.lam_g is not None
+        u = self.scaled(law)
+        h = np.asarray(self.hess_l(u, np.r_[x, pa, pb, dtg, u], 1.0, self.lam_g))
+        self.hessian = h + h.T - np.diag(np.diag(h))
+
+    def retarget(
+        self, x: np.ndarray, pa: float, pb: float, dtg: float, law: np.ndarray
+    ) -> tuple[bool, np.ndarray, np.ndarray, int, str]:
+        """Newton on the KKT system of the last optimum's active constraints, with its
+        Lagrangian Hessian: min 1/2 du' H du + grad_f' du s.t. J_A du = bound_A - g_A, from
+        `law` -> (ok, law, end state, iterations, reason if not ok). Fails (for IPOPT to take
+        over) when the active set changes, a step is longer than OPT_NEWTON_MAX_STEP or a
+        bound is crossed."""
+        if self.lam_g is None or self.hessian is None:
+            return False, law, np.full(N_STATE, np.nan), 0, "no optimum to re-target from"
+        lam = self.lam_g
+        active = np.abs(lam) > OPT_ACTIVE_MULTIPLIER_RATIO * np.max(np.abs(lam))
+        upper = lam > 0.0  # CasADi: lam_g > 0 on an upper bound, < 0 on a lower one
+        bound = np.where(upper, self.ubg, self.lbg)[active]
+        lo, hi = self._bounds(law, False)
+        u = self.scaled(law)
+        pp = np.r_[x, pa, pb, dtg, u]
+        n_u, n_a = len(u), int(active.sum())
+        kkt = np.zeros((n_u + n_a, n_u + n_a))
+        kkt[:n_u, :n_u] = self.hessian
+        grad = np.asarray(self.grad_f(u, pp)[1]).ravel()  # weight: (nearly) linear in T
+        for it in range(1, OPT_NEWTON_MAX_ITERATIONS + 1):
+            g, jac = (np.asarray(a) for a in self.jac_g(u, pp))
+            g = g.ravel()
+            ja = jac[active]
+            kkt[:n_u, n_u:] = ja.T
+            kkt[n_u:, :n_u] = ja
+            step = np.linalg.solve(kkt, np.r_[-grad, bound - g[active]])
+            du, lam_a = step[:n_u], step[n_u:]
+            if not np.all(np.isfinite(step)) or np.max(np.abs(du)) > OPT_NEWTON_MAX_STEP:
+                return False, law, np.full(N_STATE, np.nan), it, "newton step too long"
+            if np.any(np.where(upper[active], lam_a < 0.0, lam_a > 0.0)):
+                return False, law, np.full(N_STATE, np.nan), it, "active set changed"
+            u = u + du
+            if np.any(u < lo) or np.any(u > hi):
+                return False, law, np.full(N_STATE, np.nan), it, "pitch or time bound reached"
+            xe, g_new = (np.asarray(a).ravel() for a in self.end(u, pp))
+            g_new = g_new / OPT_G_SCALE
+            resid = np.max(np.abs(g_new[active] - bound)) if n_a else 0.0
+            inside = np.all(g_new >= self.lbg - OPT_NEWTON_TOLERANCE) and np.all(
+                g_new <= self.ubg + OPT_NEWTON_TOLERANCE
+            )
+            if not np.all(np.isfinite(xe)):
+                return False, law, xe, it, "nan prediction"
+            if resid < OPT_NEWTON_TOLERANCE and inside:
+                self.lam_g = np.zeros_like(lam)
+                self.lam_g[active] = lam_a
+                return True, self.law(u), xe, it, "newton"
+            if not inside and resid < OPT_NEWTON_TOLERANCE:
+                return False, law, xe, it, "an inactive range was crossed"
+        return False, law, np.full(N_STATE, np.nan), it, "newton: no convergence"
+
+
+@cache
+def optimal_inner_loop(aero: AeroTables | None = None) -> OptimalInnerLoop:
+    """pc-optimal's inner loop, built once per process."""
+    return OptimalInnerLoop(aero)
+
+
+def ascending_guess(
+    il: OptimalInnerLoop, x: np.ndarray, pa: float, pb: float, dtg: float, law: np.ndarray
+) -> tuple[np.ndarray, str]:
+    """Guess check (module docstring, issue 17): a law predicting MECO below the flight path
+    angle range (the descending branch) is biased up in pitch (all nodes, OPT_GUESS_BIAS_DEG in
+    turn) until it predicts OPT_GUESS_FPA_DEG. -> (law, recovery note or '')."""
+    fpa = il.predict(x, pa, pb, dtg, law)[1][_FPA]
+    if not (np.isfinite(fpa) and fpa < C.TARGET_FLIGHT_PATH_I_DEG[0]):
+        return law, ""
+
+    for bias_deg in OPT_GUESS_BIAS_DEG:
+        biased = np.r_[law[:-1] + bias_deg * C.DEG, law[-1]]
+        if il.predict(x, pa, pb, dtg, biased)[1][_FPA] >= OPT_GUESS_FPA_DEG:
+            break
+    return biased, (
+        f"guess predicted MECO FPA {fpa:.3f} deg (descending branch): pitch "
+        f"biased up {bias_deg:.0f} deg"
+    )
+
+
+def optimize_interval(
+    il: OptimalInnerLoop,
+    x: np.ndarray,
+    pa: float,
+    pb: float,
+    dtg: float,
+    law: np.ndarray,
+    warm: bool,
+) -> tuple[bool, np.ndarray, np.ndarray, int, str, list[str]]:
+    """IPOPT on one interval with the guess check and retries (no multiplier warm start, then
+    wide pitch bounds) -> (ok, law, end state, iterations, status, recoveries)."""
+    law, note = ascending_guess(il, x, pa, pb, dtg, law)
+    recoveries = [note] if note else []
+    ok, sol, xe, its, status = il.solve(x, pa, pb, dtg, law, warm=warm and not note)
+    if not ok and warm and not note:
+        recoveries.append(f"{status}: retried without the multiplier warm start")
+        ok, sol, xe, its2, status = il.solve(x, pa, pb, dtg, law)
+        its += its2
+    if not ok:
+        recoveries.append(f"{status}: retried with wide pitch bounds")
+        ok, sol, xe, its2, status = il.solve(x, pa, pb, dtg, law, wide=True)
+        its += its2
+    return ok, sol, xe, its, status, recoveries
+
+
+def nominal_law(aero: AeroTables | None = None) -> np.ndarray:
+    """The optimum of the pitch law from the nominal initial state (first warm start):
+    nodes [rad] and T [s]."""
+    return _nominal(aero)[0]
+
+
+@cache
+def _nominal(aero: AeroTables | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(nominal law, its multipliers, its Lagrangian Hessian), solved once per process."""
+    il = optimal_inner_loop(aero)
+    guess = np.r_[np.radians(OPT_NOMINAL_GUESS_DEG), OPT_NOMINAL_GUESS_T_S]
+    x0 = Case().initial_state()
+    ok, law, _, _, status = il.solve(x0, guess[0], guess[0], 0.0, guess)
+    if not ok:
+        ok, law, _, _, status = il.solve(x0, guess[0], guess[0], 0.0, guess, wide=True)
+    if not ok:
+        raise GuidanceFailed(f"nominal pc-optimal inner-loop optimum: {status}")
+    assert il.lam_g is not None and il.hessian is not None
+    return law, il.lam_g.copy(), il.hessian.copy()
+
+
+def fly_pc_optimal(
+    case: Case,
+    step_s: float = 1.0,
+    aero: AeroTables | None = None,
+    reoptimize_every: int = OPT_REOPTIMIZE_EVERY,
+    hessian_every: int = OPT_HESSIAN_EVERY,
+) -> results.FlightResult:
+    """Fly `case` with the optimizing predictor-corrector -> FlightResult "pc-optimal".
+
+    reoptimize_every: IPOPT every k-th interval, Newton re-targeting between (1: IPOPT every
+    interval); hessian_every: the Newton steps' Hessian re-evaluated every m-th interval. The
+    first interval starts from the nominal optimum (law, multipliers, Hessian).
+
+    details["guidance"]: per interval time_s, state, pitch_command_deg (at the start of the
+    interval), pitch_rate_command_deg_s, guidance_interval_s, predicted_time_to_go_s,
+    predicted_meco_velocity_fps, predicted_weight_lb, law_deg, iterations, solve_time_s,
+    method ("ipopt" or "newton"), status, recoveries.
+    GuidanceFailed when the inner loop fails irrecoverably or the vehicle ends before MECO.
+    """
+    if not (np.isfinite(step_s) and 0.01 <= step_s <= 10.0):
+        raise ValueError("step_s: must be within 0.01..10 s")
+    if reoptimize_every < 1 or hessian_every < 1:
+        raise ValueError("reoptimize_every, hessian_every: must be at least 1")
+    il = optimal_inner_loop(aero)
+    law, lam_g, hessian = _nominal(aero)  # starts at t = 0; once per process, not timed
+    il.lam_g, il.hessian = lam_g.copy(), hessian.copy()  # every flight starts the same way
+    t_start = time.perf_counter()
+    p_true = flight.split_parameters(case.parameters())
+    x = case.initial_state()
+    dtg = guidance_interval(0.0)
+    pa, pb = law_pitch(law[:-1], law[-1], 0.0), law_pitch(law[:-1], law[-1], dtg)
+    law = _shift_law(law, dtg)
+    v_meco = float("inf")
+    segments: list[tuple[np.ndarray, np.ndarray]] = []
+    log: list[dict[str, Any]] = []
+    failed = 0
+    since_ipopt = since_hessian = 1  # the nominal optimum: the interval before the first
+    end = ""
+    for _ in range(MAX_INTERVALS):
+        t = float(x[7])
+        t0 = time.perf_counter()
+        recoveries: list[str] = []
+        ok, its, method = False, 0, "newton"
+        if since_ipopt < reoptimize_every:
+            if since_hessian >= hessian_every:
+                il.refresh_hessian(x, pa, pb, dtg, law)
+                since_hessian = 0
+            ok, sol, xe, its, status = il.retarget(x, pa, pb, dtg, law)
+            if not ok:
+                recoveries.append(f"{status}: re-optimized")
+        if not ok:
+            method = "ipopt"
+            ok, sol, xe, its2, status, recs = optimize_interval(il, x, pa, pb, dtg, law, bool(log))
+            its += its2
+            recoveries += recs
+            since_ipopt = since_hessian = 0
+        since_ipopt += 1
+        since_hessian += 1
+        if ok:
+            failed = 0
+            law, v_meco = sol, float(np.linalg.norm(xe[3:6]))
+        else:
+            failed += 1
+            recoveries.append(f"no solution ({status}): previous law held")
+            if failed >= MAX_FAILED_INTERVALS:
+                raise GuidanceFailed(
+                    f"pc-optimal inner loop failed {failed} intervals in a row "
+                    f"at t = {t:.1f} s: {status}"
+                )
+        tgo = dtg + float(law[-1])
+        log.append(
+            {
+                "time_s": t,
+                "state": x.tolist(),
+                "pitch_command_deg": math.degrees(pa),
+                "pitch_rate_command_deg_s": math.degrees(pb - pa) / dtg,
+                "guidance_interval_s": dtg,
+                "predicted_time_to_go_s": tgo,
+                "predicted_meco_velocity_fps": v_meco,
+                "predicted_weight_lb": float(xe[_WEIGHT]),
+                "law_deg": np.degrees(law[:-1]).tolist(),
+                "iterations": its,
+                "solve_time_s": time.perf_counter() - t0,
+                "method": method,
+                "status": status,
+                "recoveries": recoveries,
+            }
+        )
+        t_law = t + dtg
+        current = (t, pa, pb, dtg)
+
+        def interval_pitch(tt: float, c: tuple[float, ...] = current) -> float:
+            return c[1] + (c[2] - c[1]) * (tt - c[0]) / c[3]
+
+        def law_of_t(tt: float, lw: np.ndarray = law, t_l: float = t_law) -> float:
+            return law_pitch(lw[:-1], lw[-1], tt - t_l)
+
+        if tgo < MIN_TIME_TO_GO_S:
+            states, pitches, end = _fly_law(x, interval_pitch, dtg, v_meco, p_true, step_s, aero)
+            segments.append((states, pitches))
+            x = states[-1]
+            if not end:
+                big = 2.0 * float(law[-1]) + MIN_TIME_TO_GO_S  # ends at MECO, v_I = v_meco
+                states, pitches, end = _fly_law(x, law_of_t, big, v_meco, p_true, step_s, aero)
+                segments.append((states, pitches))
+                x = states[-1]
+            break
+        states, pitches, end = _fly_law(x, interval_pitch, dtg, v_meco, p_true, step_s, aero)
+        segments.append((states, pitches))
+        x = states[-1]
+        if end:
+            break
+        dtg = guidance_interval(float(x[7]))
+        pa, pb = law_pitch(law[:-1], law[-1], 0.0), law_pitch(law[:-1], law[-1], dtg)
+        law = _shift_law(law, dtg)
+    else:
+        end = "time_limit"
+    if end != "meco":
+        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
+    return _result(segments, end, p_true, aero, log, step_s, t_start)
+
+
+def _result(
+    segments: list[tuple[np.ndarray, np.ndarray]],
+    end: str,
+    p: tuple[ca.DM, ca.DM],
+    aero: AeroTables | None,
+    log: list[dict[str, Any]],
+    step_s: float,
+    t_start: float,
+) -> results.FlightResult:
+    """Concatenate the outer-loop segments (each one's first state is the previous one's
+    last) into a FlightResult; histories with the pitch flown at each state."""
+    model = flight.pitch_model(aero)
+    all_states, hists = [], []
+    for k, (s, pitches) in enumerate(segments):
+        s, pitches = (s, pitches) if k == 0 else (s[1:], pitches[1:])
+        for xi, th in zip(s, pitches, strict=True):
+            all_states.append(xi)
+            hists.append(model.histories(xi[None, :], np.array([th]), p)[0])  # type: ignore[arg-type]
+    raw = flight.RawFlight(np.vstack(all_states), end)
+    return results.flight_result(
+        "pc-optimal",
+        raw,
+        np.vstack(hists),
+        time.perf_counter() - t_start,
+        {"step_s": step_s, "guidance": log},
+    )

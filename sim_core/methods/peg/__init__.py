@@ -1,0 +1,1 @@
+"""Powered Explicit Guidance, the industry baseline: thrust integrals, the cycle, the flight."""

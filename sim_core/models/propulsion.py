@@ -1,0 +1,57 @@
+"""Propulsion of thesis 3.3.2: four RP-1/LOX engines, 90% throttle, 3 g throttle-down.
+
+Per engine, thrust = throttle * Tvac * k_T - p_atm * Ae, and propellant weight flow
+= throttle * Tvac * k_T / Isp [lb/s] (the vacuum-thrust dispersion k_T scales the flow at a
+fixed Isp). Fuel and oxidizer are drawn at O/F 2.6 and may go negative (thesis 3.3.1).
+"""
+
+from typing import Any
+
+import casadi as ca
+
+from sim_core.models import constants as C
+
+
+def vacuum_thrust_total_lb(thrust_multiplier: Any) -> Any:
+    """Vacuum thrust of all engines at full throttle [lbf]."""
+    return C.N_ENGINES * C.THRUST_VACUUM_LB * thrust_multiplier
+
+
+def thrust_total_lb(throttle: Any, thrust_multiplier: Any, pressure_psf: Any) -> Any:
+    """Delivered thrust of all engines [lbf]: sum of (eta Tvac k_T - p Ae)."""
+    return throttle * vacuum_thrust_total_lb(thrust_multiplier) - (
+        C.N_ENGINES * C.NOZZLE_EXIT_AREA_FT2 * pressure_psf
+    )
+
+
+def weight_flow_lb_s(throttle: Any, thrust_multiplier: Any) -> Any:
+    """Propellant weight flow of all engines [lb/s] (positive)."""
+    return throttle * vacuum_thrust_total_lb(thrust_multiplier) / C.ISP_S
+
+
+def throttle_for_accel_limit(
+    aero_force: Any, thrust_dir: Any, mass_slug: Any, thrust_multiplier: Any, pressure_psf: Any
+) -> Any:
+    """Throttle: 90%, or less (down to 0) to hold the sensed acceleration |F_T + F_A| / m
+    at 3 g.
+
+    Solves |T d + F_A| = 3 g0 m for the thrust T along the unit direction d, then the
+    throttle that delivers it; min() with the initial 90% setting.
+    """
+    a_lim = C.SENSED_ACCEL_LIMIT_G * C.G0_FPS2 * mass_slug
+    ad = ca.dot(aero_force, thrust_dir)
+    disc = ca.fmax(ad * ad - ca.dot(aero_force, aero_force) + a_lim * a_lim, 0.0)
+    t_lim = -ad + ca.sqrt(disc)
+    eta_lim = (t_lim + C.N_ENGINES * C.NOZZLE_EXIT_AREA_FT2 * pressure_psf) / (
+        vacuum_thrust_total_lb(thrust_multiplier)
+    )
+    return ca.fmin(C.THROTTLE_INITIAL, ca.fmax(eta_lim, 0.0))
+
+
+def propellant_split_lb(propellant_used_lb: Any) -> tuple[Any, Any]:
+    """(fuel, oxidizer) remaining [lb] after burning propellant_used_lb at O/F 2.6."""
+    fuel = C.FUEL_INITIAL_LB - propellant_used_lb / (1.0 + C.MIXTURE_RATIO_OF)
+    oxid = C.OXIDIZER_INITIAL_LB - propellant_used_lb * C.MIXTURE_RATIO_OF / (
+        1.0 + C.MIXTURE_RATIO_OF
+    )
+    return fuel, oxid

@@ -1,0 +1,1 @@
+"""Simulation machinery: RK4, the compiled time loop, steering laws, the case and the results."""

@@ -1,0 +1,148 @@
+"""Results of one flight: the MECO summary and the time histories (units in every name)."""
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from sim_core.models import constants as C
+from sim_core.models.orbit import apsides
+from sim_core.sim.flight import OUTPUT_NAMES, RawFlight
+
+# eq. 4.9 tolerances: a value inside [low - tol, high + tol] is accepted, as NPSOL does
+TOL_APSIS_NMI = 0.01
+TOL_ALTITUDE_FT = 1000.0
+TOL_FLIGHT_PATH_DEG = 0.01
+
+
+class MecoSummary(BaseModel):
+    """End state of a flight (thesis 4.1.1's reported figures) and the eq. 4.9 check."""
+
+    model_config = ConfigDict(frozen=True)
+
+    end_reason: str
+    meco_time_s: float
+    injected_weight_lb: float
+    propellant_fraction: float
+    fuel_remaining_lb: float
+    oxidizer_remaining_lb: float
+    perigee_altitude_nmi: float
+    apogee_altitude_nmi: float
+    altitude_gd_ft: float
+    flight_path_i_deg: float
+    velocity_i_fps: float
+    latitude_gd_deg: float
+    longitude_deg: float
+    in_target_box: bool
+
+    @property
+    def reached_meco(self) -> bool:
+        return self.end_reason == "meco"
+
+
+class TrajectoryHistory(BaseModel):
+    """Time histories, one list per signal, sampled at every integration step and at MECO."""
+
+    model_config = ConfigDict(frozen=True)
+
+    time_s: list[float]
+    position_eci_ft: list[list[float]]
+    velocity_eci_fps: list[list[float]]
+    altitude_gd_ft: list[float]
+    latitude_gd_deg: list[float]
+    longitude_deg: list[float]
+    velocity_r_fps: list[float]
+    azimuth_r_deg: list[float]
+    flight_path_r_deg: list[float]
+    velocity_i_fps: list[float]
+    azimuth_i_deg: list[float]
+    flight_path_i_deg: list[float]
+    pitch_r_deg: list[float]
+    alpha_deg: list[float]
+    dynamic_pressure_psf: list[float]
+    mach: list[float]
+    throttle: list[float]
+    thrust_lb: list[float]
+    sensed_accel_g: list[float]
+    weight_lb: list[float]
+    gimbal_deg: list[float]
+    cd: list[float]
+    cl: list[float]
+    cm: list[float]
+
+
+def in_target_box(
+    perigee_nmi: float, apogee_nmi: float, altitude_ft: float, fpa_deg: float
+) -> bool:
+    """Inside the ranges of eq. 4.9, widened by their tolerances."""
+    checks = (
+        (perigee_nmi, C.TARGET_PERIGEE_NMI, TOL_APSIS_NMI),
+        (apogee_nmi, C.TARGET_APOGEE_NMI, TOL_APSIS_NMI),
+        (altitude_ft, C.TARGET_ALTITUDE_GD_FT, TOL_ALTITUDE_FT),
+        (fpa_deg, C.TARGET_FLIGHT_PATH_I_DEG, TOL_FLIGHT_PATH_DEG),
+    )
+    return all(lo - tol <= v <= hi + tol for v, (lo, hi), tol in checks)
+
+
+def summarize(raw: RawFlight, hist: np.ndarray) -> MecoSummary:
+    """MECO summary from the last state of a flight and its output row."""
+    x = raw.states[-1]
+    out = dict(zip(OUTPUT_NAMES, hist[-1], strict=True))
+    aps = apsides(x[0:3], x[3:6])
+    per = aps.perigee_altitude_ft / C.FT_PER_NMI
+    apo = aps.apogee_altitude_ft / C.FT_PER_NMI
+    used = raw.states[0, 6] - x[6]
+    fuel = C.FUEL_INITIAL_LB - used / (1.0 + C.MIXTURE_RATIO_OF)
+    return MecoSummary(
+        end_reason=raw.end_reason,
+        meco_time_s=float(x[7]),
+        injected_weight_lb=float(x[6]),
+        propellant_fraction=float(used / raw.states[0, 6]),
+        fuel_remaining_lb=float(fuel),
+        oxidizer_remaining_lb=float(C.OXIDIZER_INITIAL_LB - used + (C.FUEL_INITIAL_LB - fuel)),
+        perigee_altitude_nmi=float(per),
+        apogee_altitude_nmi=float(apo),
+        altitude_gd_ft=float(out["altitude_gd_ft"]),
+        flight_path_i_deg=float(out["flight_path_i_deg"]),
+        velocity_i_fps=float(out["velocity_i_fps"]),
+        latitude_gd_deg=float(out["latitude_gd_deg"]),
+        longitude_deg=float(out["longitude_deg"]),
+        in_target_box=bool(
+            raw.end_reason == "meco"
+            and aps.bound
+            and in_target_box(per, apo, out["altitude_gd_ft"], out["flight_path_i_deg"])
+        ),
+    )
+
+
+def history(raw: RawFlight, hist: np.ndarray) -> TrajectoryHistory:
+    """Time histories from the flight's states and output rows."""
+    cols = {name: hist[:, i].tolist() for i, name in enumerate(OUTPUT_NAMES)}
+    return TrajectoryHistory(
+        position_eci_ft=raw.states[:, 0:3].tolist(),
+        velocity_eci_fps=raw.states[:, 3:6].tolist(),
+        **cols,
+    )
+
+
+class FlightResult(BaseModel):
+    """One method's flight of one case: summary, histories, and method-specific details."""
+
+    model_config = ConfigDict(frozen=True)
+
+    method: str
+    summary: MecoSummary
+    history: TrajectoryHistory
+    wall_time_s: float
+    details: dict[str, object] = {}
+
+
+def flight_result(
+    method: str, raw: RawFlight, hist: np.ndarray, wall_time_s: float, details: dict[str, object]
+) -> FlightResult:
+    """The standard result of any method from its flown states and output rows."""
+    return FlightResult(
+        method=method,
+        summary=summarize(raw, hist),
+        history=history(raw, hist),
+        wall_time_s=wall_time_s,
+        details=details,
+    )
