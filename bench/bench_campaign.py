@@ -1,6 +1,15 @@
-"""Campaign throughput: cases per minute per method on 1 and 2 workers (issue 6's figures).
+"""Campaign throughput: cases per minute per method on 1 and 2 workers (issue 6's figures),
+or a whole preset campaign measured end to end (issue 12's figure).
 
     python -m bench.bench_campaign [--cases 40] [--methods openloop,optimize,pc,pc-optimal]
+    python -m bench.bench_campaign --preset thesis [--cases 500] [--workers 2] [--train-cases 125]
+
+With --preset, the preset's campaign (thesis: 500 cases x 7 methods) runs once in a temporary
+SQLite store on --workers pool processes, after `ascent build` (timed: seconds when the
+compiled-code cache is warm, the cold build when it is empty) and, with --train-cases, after
+the NN training pipeline on that many optimized cases (its model then flies nn). It prints
+progress, then per method: runs done / failed / in the box, the median and the sum of run
+wall times, and the end-to-end wall time in all (goal: under 10 min warm, 12 min cold).
 
 For each method, a fresh campaign of --cases dispersed cases (thesis Table 5.1 with dispersed
 atmospheres, seed 1) in a temporary SQLite store runs to the end with a pool of 1, then 2
@@ -87,11 +96,97 @@ def run_once(method: str, cases: int, workers: int) -> tuple[float, int, float]:
         return wall, sum(r.status == "done" for r in rows), sum(sizes) / max(len(sizes), 1)
 
 
+def run_preset(preset: str, cases: int | None, workers: int, train_cases: int) -> None:
+    """The preset's campaign end to end (module docstring)."""
+    import statistics
+
+    from worker.build import build_all, progress_line
+
+    t0 = time.perf_counter()
+    built = build_all(lambda k, n, b: print(progress_line(k, n, b), flush=True), jobs=workers)
+    t_build = time.perf_counter() - t0
+    state = f"cold: {len(built)} libraries built" if built else "warm: up to date"
+    print(f"compiled code ({state}): {t_build:.0f} s", flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        settings: dict[str, object] = {}
+        t_train = 0.0
+        if train_cases:
+            from sim_core.methods.nn.model import save_model
+            from worker.nn_training import train_pipeline
+
+            t1 = time.perf_counter()
+            model = train_pipeline(Path(tmp) / "train", train_cases, workers=workers, log=print)
+            t_train = time.perf_counter() - t1
+            save_model(model, Path(tmp) / "model.json")
+            settings["nn_model_path"] = str(Path(tmp) / "model.json")
+            print(f"NN training on {train_cases} cases: {t_train:.0f} s", flush=True)
+        url = f"sqlite:///{tmp}/bench.db"
+        upgrade_schema(url)
+        engine = make_engine(url)
+        definition = make_definition(preset, cases=cases, seed=1, settings=settings or None)
+        cid = create_campaign(engine, definition)
+        n_runs = definition.cases * len(definition.methods)
+        print(
+            f"{preset}: {definition.cases} cases x {len(definition.methods)} methods "
+            f"= {n_runs} runs on {workers} workers",
+            flush=True,
+        )
+        done = threading.Event()
+
+        def report() -> None:
+            while not done.wait(30.0):
+                with engine.connect() as conn:
+                    n = conn.execute(
+                        sa.select(sa.func.count()).where(
+                            Run.campaign_id == cid, Run.status.in_(("done", "failed", "timeout"))
+                        )
+                    ).scalar_one()
+                print(f"  {time.perf_counter() - t2:5.0f} s: {n}/{n_runs} runs", flush=True)
+
+        t2 = time.perf_counter()
+        threading.Thread(target=report, daemon=True).start()
+        Worker(engine, Path(tmp), workers=workers).run(cid, once=True)
+        t_campaign = time.perf_counter() - t2
+        done.set()
+        with engine.connect() as conn:
+            rows = conn.execute(
+                sa.select(Run.method, Run.status, Run.wall_time_s, Run.in_target_box).where(
+                    Run.campaign_id == cid
+                )
+            ).all()
+        engine.dispose()
+    print(
+        f"{'method':>12s} {'done':>5s} {'failed':>6s} {'in box':>6s} {'median s':>8s} {'sum s':>7s}"
+    )
+    for m in definition.methods:
+        mine = [r for r in rows if r.method == m]
+        walls = [r.wall_time_s for r in mine if r.wall_time_s is not None]
+        n_done = sum(r.status == "done" for r in mine)
+        n_box = sum(bool(r.in_target_box) for r in mine)
+        print(
+            f"{m:>12s} {n_done:5d} {len(mine) - n_done:6d} {n_box:6d} "
+            f"{statistics.median(walls) if walls else float('nan'):8.2f} {sum(walls):7.0f}"
+        )
+    total = t_build + t_train + t_campaign
+    print(
+        f"campaign {t_campaign:.0f} s ({t_campaign / 60:.1f} min); with the build"
+        f"{' and training' if train_cases else ''}: {total:.0f} s ({total / 60:.1f} min); "
+        f"goal < 10 min warm, < 12 min cold"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", type=int, default=40)
+    ap.add_argument("--cases", type=int, default=None, help="default 40 (500 with --preset)")
     ap.add_argument("--methods", default="openloop,optimize,pc,pc-optimal")
+    ap.add_argument("--preset", help="run this preset's campaign end to end (thesis, stress)")
+    ap.add_argument("--workers", type=int, default=2, help="pool processes with --preset")
+    ap.add_argument("--train-cases", type=int, default=0, help="with --preset: train NN first")
     args = ap.parse_args()
+    if args.preset:
+        run_preset(args.preset, args.cases, args.workers, args.train_cases)
+        return
+    args.cases = args.cases or 40
     projected_s = 0.0
     memory = PeakMemory()
     memory.start()

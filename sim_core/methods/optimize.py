@@ -61,6 +61,14 @@ HOMOTOPY_MAX_SOLVES = 16
 REFINE_ITERATIONS = 4
 # residual outside the eq. 4.9 ranges accepted after refinement (nmi, nmi, ft, deg)
 REFINE_TOLERANCE = np.array([1e-4, 1e-4, 1.0, 1e-4])
+POLISH_ITERATIONS = 6  # Gauss-Newton steps on the check-step flight (`_polish`)
+POLISH_STEP = 1e-4  # its finite-difference step (deg of alpha, hundreds of ft/s)
+# how far inside its range a polished target is aimed (nmi, nmi, ft, deg)
+POLISH_MARGIN = np.array([0.0025, 0.0025, 100.0, 0.01])
+# the targets a polish step holds even inside their ranges: the 0.01 nmi apsis ranges (the
+# altitude and flight path angle, wide ranges, are moved only when outside; holding all four
+# would ask for an orbit position the apsides and altitude already fix)
+POLISH_HELD = np.array([True, True, False, False])
 G_SCALE = np.array([1.0, 1.0, 1000.0, 1.0, 1000.0])  # nmi, nmi, kft, deg, kft/s
 W_SCALE_LB = 1.0e4
 T_SCALE_S = 100.0
@@ -420,8 +428,23 @@ def optimize_case(
         )
     w_step, z_best = best
     z_ref, raw_check = _refine(prob, run, z_best, p, case_p, x0, check_step_s)
-    g_check = np.asarray(targets.TARGETS(raw_check.states[-1])).ravel()
     controls, _ = prob.controls(z_ref, p)
+    if raw_check.end_reason == "meco" and not _inside(raw_check):
+        t_polish = time.perf_counter()
+        controls, raw_check, steps = _polish(
+            prob.model, x0, case_p, controls, raw_check, check_step_s
+        )
+        ok = _inside(raw_check)
+        attempts.append(
+            Attempt(
+                f"polish at {check_step_s:g} s (Gauss-Newton)",
+                "inside eq. 4.9" if ok else "outside eq. 4.9",
+                ok,
+                steps,
+                time.perf_counter() - t_polish,
+            )
+        )
+    g_check = np.asarray(targets.TARGETS(raw_check.states[-1])).ravel()
     fl = _flight_result(prob.model, case_p, controls, raw_check, check_step_s)
     inside = fl.summary.in_target_box
     reason = (
@@ -505,6 +528,57 @@ def _refine(
         z = z_new
     assert raw is not None
     return z, raw
+
+
+def _inside(raw: flight.RawFlight) -> bool:
+    """Whether a flight's end state meets eq. 4.9 to the refinement tolerance."""
+    g = np.asarray(targets.TARGETS(raw.states[-1])).ravel()
+    return bool(np.all(np.array(list(range_residuals(g).values())) <= REFINE_TOLERANCE))
+
+
+def _polish(
+    model: flight.FlightModel,
+    x0: np.ndarray,
+    case_p: Any,
+    c: Controls,
+    raw: flight.RawFlight,
+    step_s: float,
+) -> tuple[Controls, flight.RawFlight, int]:
+    """Gauss-Newton on the check-step flight itself, for the cases defect correction leaves
+    outside the ranges: the shift (check-step minus NLP targets) is not a smooth function of
+    the controls, since the 10 s steps put the 3 g throttle-down and MECO inside different
+    steps as the controls move, and on some cases it jumps between two values, each sending
+    the next solution to the other side of the 0.01 nmi apsis ranges (thesis campaign seed 1,
+    cases 74 and 99: tests/data/optimize_refine_two_cycle_*.json). Each step flies the
+    controls and their finite-difference perturbations at `step_s` and takes the least-norm
+    control change that puts every target outside its range POLISH_MARGIN inside it (the
+    others held); the weight moves by the multipliers times that change, a few lb.
+    -> (controls, flight, steps taken); the input controls and flight when no step lands
+    inside."""
+    lo, hi = np.array(targets.LOWER), np.array(targets.UPPER)
+    scale = np.r_[np.ones(N_ALPHA), 100.0]  # deg, then hundreds of ft/s
+    u = np.r_[c.alpha_table_deg, c.meco_velocity_fps] / scale
+
+    def fly(uu: np.ndarray) -> tuple[flight.RawFlight, np.ndarray]:
+        v = uu * scale
+        r = model.fly(x0, np.radians(v[:N_ALPHA]), float(v[N_ALPHA]), case_p, step_s)
+        return r, np.asarray(targets.TARGETS(r.states[-1])).ravel()
+
+    g = np.asarray(targets.TARGETS(raw.states[-1])).ravel()
+    for step in range(1, POLISH_ITERATIONS + 1):
+        aim = np.clip(g, lo + POLISH_MARGIN, hi - POLISH_MARGIN)
+        rows = (aim != g) | POLISH_HELD
+        jac = np.column_stack(
+            [(fly(u + POLISH_STEP * e)[1] - g) / POLISH_STEP for e in np.eye(N_Z)]
+        )
+        u = u + np.linalg.lstsq(jac[rows], (aim - g)[rows], rcond=None)[0]
+        r, g = fly(u)
+        if r.end_reason != "meco":
+            break
+        if _inside(r):
+            v = u * scale
+            return Controls(tuple(float(a) for a in v[:N_ALPHA]), float(v[N_ALPHA])), r, step
+    return c, raw, step
 
 
 def _flight_result(

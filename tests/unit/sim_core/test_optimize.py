@@ -5,6 +5,8 @@ eq. 4.9. The stand-in aero database differs from CBAERO, so the table shape and 
 checked to tolerances, not digits.
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -80,3 +82,27 @@ def test_unreachable_orbit_fails_clearly_and_quickly(nominal):
     # quickly: a bounded number of solves (the strategies, the homotopy's budget), each
     # capped in iterations (timing is bench/'s, not a test's)
     assert len(out.attempts) <= 4 + optimize.HOMOTOPY_MAX_SOLVES
+
+
+TWO_CYCLE_CASES = sorted(
+    (Path(__file__).parents[2] / "data").glob("optimize_refine_two_cycle_*.json")
+)
+
+
+@pytest.mark.parametrize("path", TWO_CYCLE_CASES, ids=lambda p: p.stem.rsplit("_", 2)[-2])
+def test_refinement_two_cycle_cases_converge_in_the_box(path):
+    """Thesis campaign seed 1, cases 74 and 99: the defect correction alternates between two
+    solutions, each 1 s re-flight 0.01-0.1 nmi outside the apsis ranges; the Gauss-Newton
+    polish on the 1 s flight brings it inside (eq. 4.9) at about the case's optimum."""
+    case = Case.model_validate_json(path.read_text())
+    opt = optimize.optimize_case(case)
+    assert opt.converged, opt.reason
+    assert opt.flight.summary.in_target_box
+    refines = [a for a in opt.attempts if a.strategy.startswith("refine")]
+    assert len(refines) == optimize.REFINE_ITERATIONS, "the refinement alone settles now"
+    polish = opt.attempts[-1]
+    assert polish.strategy.startswith("polish") and polish.success, polish
+    # the polish costs next to nothing: within 10 lb of the weight at the optimization step
+    assert opt.flight.summary.injected_weight_lb == pytest.approx(
+        opt.injected_weight_step_lb, abs=10.0
+    )
