@@ -1,9 +1,9 @@
 """Neural-network guidance (thesis 4.3, figs. 4.10-4.11), and what we add to it.
 
-The outer loop is guidance_pc's: the case's true conditions, the pitch-steered flight model,
-one guidance interval (GUIDANCE_INTERVAL_S = 1 s, thesis 4.3.3) at a held pitch command
-(`pc.fly_for`). The networks replace the inner loop (thesis fig. 4.11); every
-interval, from the current state:
+The outer loop is pc's (`sim_core.methods.pc.outer_loop`): the case's true conditions, the
+pitch-steered flight model, one guidance interval (GUIDANCE_INTERVAL_S = 1 s, thesis 4.3.3)
+at a held pitch command (`pc.fly_for`). The networks replace the inner loop (thesis fig.
+4.11); every interval, from the current state:
 
 1. net 1 (v_R, h_gd, gamma_R, W) -> (pitch, time-to-go); its pitch is the command while its
    time-to-go is above SWITCH_TIME_TO_GO_S (10 s);
@@ -21,26 +21,26 @@ bound is the 10 deg of 5.4.
 
 Beyond the thesis (`NNOptions`; `THESIS` switches them off):
 
-* `retarget`: after the switch, a closing re-target (`retarget`) on guidance_pc's inner loop
-  (nominal models, exact Jacobians): damped Newton on (pitch, burn time) for the middles of
-  the perigee and apogee ranges, the pitch held to MECO as the thesis' final segment,
-  warm-started from net 2's pitch and net 1's time-to-go. Its pitch and MECO velocity are
-  flown, re-solved every `retarget_every_s` (3 s) from the true state (warm start: the last
-  solution), and the last one (under RETARGET_FINAL_S of burn left) is flown to MECO. A
-  failed re-solve holds the last solution; if the first fails, the networks close as in the
-  thesis. This is what puts the orbit inside the eq. 4.9 box: the networks' terminal
-  accuracy (thesis +-0.25 / +-0.40 nmi) is far coarser than the box (0.01 nmi).
+* `retarget`: after the switch, a closing re-target (`retarget`) on pc's inner loop (nominal
+  models, exact Jacobians): pc's damped Newton (`pc.damped_newton`) on (pitch, burn time) for
+  the middles of the perigee and apogee ranges, the pitch held to MECO as the thesis' final
+  segment, warm-started from net 2's pitch and net 1's time-to-go. Its pitch and MECO velocity
+  are flown, re-solved every `retarget_every_s` (3 s) from the true state (warm start: the last
+  solution), and the last one (under RETARGET_FINAL_S of burn left) is flown to MECO. A failed
+  re-solve holds the last solution; if the first fails, the networks close as in the thesis.
+  This is what puts the orbit inside the eq. 4.9 box: the networks' terminal accuracy (thesis
+  +-0.25 / +-0.40 nmi) is far coarser than the box (0.01 nmi).
 * `domain_guard`: net 1's training domain is a tube along the training trajectories
-  (`nn_model.DomainTube`: the range of altitude, flight path angle and weight in each band
+  (`nn.model.DomainTube`: the range of altitude, flight path angle and weight in each band
   of relative velocity). A state further than DOMAIN_LIMIT outside it before the switch is
   flown by the predictor-corrector from there on (pc.pc_loop, warm-started from its
   nominal solution advanced to the current time), instead of trusting an extrapolating
   network (the thesis' 1.8% that diverged to the feasibility bounds).
 
 details["guidance"]: one entry per interval: time_s, phase ("net1", "net2", "closing",
-"retarget", "pc"; after "pc", guidance_pc's entries), pitch_command_deg,
-predicted_time_to_go_s, meco_velocity_command_fps, feasibility (True if the command was
-replaced), domain (net 1's tube distance), retarget_burn_s (burn time left).
+"retarget", "pc"; after "pc", pc's entries), pitch_command_deg, predicted_time_to_go_s,
+meco_velocity_command_fps, feasibility (True if the command was replaced), domain (net 1's
+tube distance), retarget_burn_s (burn time left).
 details["domain_guard_handover_time_s"] (HANDOVER_KEY): when the domain guard handed the flight
 to the predictor-corrector, absent if it never did; a failure after a hand-over says so.
 """
@@ -59,7 +59,8 @@ from sim_core.compiled import codegen
 from sim_core.methods import pc
 from sim_core.methods.nn.model import NNModel, load_model
 from sim_core.methods.nn.training_set import GUIDANCE_INTERVAL_S, SWITCH_TIME_TO_GO_S
-from sim_core.methods.pc import GuidanceFailed
+from sim_core.methods.pc import GuidanceFailed, Segment
+from sim_core.methods.pc.sequence import Z_SCALE
 from sim_core.models import constants as C
 from sim_core.models.aero import AeroTables
 from sim_core.models.atmosphere import profile
@@ -169,7 +170,7 @@ def fly_nn(
     fit = tuple(float(c) for c in model.pitch_fit_deg)
     dtg = GUIDANCE_INTERVAL_S
     x = case.initial_state()
-    segments: list[tuple[np.ndarray, float]] = []
+    segments: list[Segment] = []
     log: list[dict[str, Any]] = []
     v_meco = math.inf
     phase = "net1"
@@ -306,50 +307,35 @@ class Retarget:
 def retarget(
     x: np.ndarray, pitch_rad: float, duration_s: float, aero: AeroTables | None = None
 ) -> Retarget:
-    """Closing re-target from x on guidance_pc's inner loop (nominal models, exact
-    Jacobians): damped Newton on (pitch, burn time) for the middles of the perigee and apogee
-    ranges, the pitch held to MECO (the thesis' final-pitch segment). The geodetic altitude
-    and the flight path angle are left free and checked against eq. 4.9 by the caller."""
+    """Closing re-target from x on pc's inner loop (nominal models, exact Jacobians): pc's
+    damped Newton on (pitch, burn time) for the middles of the perigee and apogee ranges, the
+    pitch held to MECO (the thesis' final-pitch segment). The geodetic altitude and the
+    flight path angle are left free and checked against eq. 4.9 by the caller."""
     il = pc.inner_loop(aero)
-    zs = pc.Z_SCALE
+    zs = Z_SCALE
 
-    def evaluate(u: np.ndarray) -> tuple[pc.Evaluation, np.ndarray, np.ndarray]:
+    def system(u: np.ndarray) -> tuple[pc.Evaluation, np.ndarray, np.ndarray]:
         c, t = u[0] * zs[0], u[1] * zs[1]
         ev = il.eval(x, c, 0.0, np.array([c, 0.5 * t, c, 0.5 * t]))
         j = ev.jac[:2]
         jac = np.column_stack([j[:, 0] + j[:, 2], 0.5 * (j[:, 1] + j[:, 3])])
         return ev, ev.r[:2], jac
 
-    u = np.array([pitch_rad / zs[0], max(duration_s, RETARGET_MIN_S) / zs[1]])
-    ev, r, jac = evaluate(u)
-    its = 0
-    while its < pc.NEWTON_MAX_ITERATIONS and ev.finite:
-        if np.max(np.abs(r)) < pc.NEWTON_TOLERANCE:
-            break
-        its += 1
-        try:
-            du = -np.linalg.solve(jac, r)
-        except np.linalg.LinAlgError:
-            break
-        f0, step = float(np.linalg.norm(r)), 1.0
-        for _ in range(pc.LINE_SEARCH_HALVINGS):
-            u_try = u + step * du
-            u_try[1] = max(u_try[1], RETARGET_MIN_S / zs[1])
-            ev_t, r_t, jac_t = evaluate(u_try)
-            if ev_t.finite and np.linalg.norm(r_t) <= (1.0 - pc.ARMIJO * step) * f0:
-                break
-            step *= 0.5
-        else:
-            break
-        u, ev, r, jac = u_try, ev_t, r_t, jac_t
-    ok = bool(ev.finite and np.max(np.abs(r)) < pc.NEWTON_TOLERANCE and ev.energy_end < 0.0)
+    def trial(u: np.ndarray, du: np.ndarray, step: float) -> np.ndarray:
+        u_try = u + step * du
+        u_try[1] = max(u_try[1], RETARGET_MIN_S / zs[1])
+        return u_try
+
+    u0 = np.array([pitch_rad / zs[0], max(duration_s, RETARGET_MIN_S) / zs[1]])
+    nt = pc.damped_newton(system, trial, u0, 2)
+    u, ev = nt.z, nt.evaluation
     return Retarget(
-        ok,
+        nt.converged and ev.energy_end < 0.0,
         float(u[0] * zs[0]),
         float(u[1] * zs[1]),
         float(np.linalg.norm(ev.x_end[3:6])),
         float(ev.g[2]),
-        its,
+        nt.iterations,
     )
 
 
@@ -359,7 +345,7 @@ def _pc_from_here(
     p_true: tuple[ca.DM, ca.DM],
     step_s: float,
     aero: AeroTables | None,
-    segments: list[tuple[np.ndarray, float]],
+    segments: list[Segment],
     log: list[dict[str, Any]],
 ) -> str:
     """Domain-guard recovery: the predictor-corrector from x to MECO, theta flown during its

@@ -10,7 +10,7 @@ be gained vgo and lambda_dot (normal to lambda) from the position to be gained r
 
 Each cycle iterates, from the previous cycle's vgo less the thrust velocity sensed since:
 
-1. burn time to go T from |vgo| and the thrust integrals L, J, S, Q (`peg_thrust`, the 3 g
+1. burn time to go T from |vgo| and the thrust integrals L, J, S, Q (`peg.thrust`, the 3 g
    phase included); lambda = vgo / |vgo|, t_lambda = J / L;
 2. gravity over the burn by a 3-point predictor: g at the current position, at the predicted
    mid-burn position and at the predicted cutoff rp (quadratic in time): v_grav =

@@ -1,15 +1,15 @@
 """Powered Explicit Guidance (`peg`, `peg-delayed`): the industry's upper-stage guidance as a
 baseline, flown by the outer loop of the predictor-corrector.
 
-Outer loop (as `guidance_pc`, whose functions it calls): the case's true conditions, the
-pitch-steered flight model, RK4 at `step_s`, a guidance interval of GUIDANCE_INTERVAL_S at a
-held relative pitch (`pc.fly_for`), MECO inside the step at the commanded inertial
-velocity. Every interval a PEG cycle (`peg_cycle.cycle`) is iterated from the current state;
-its commanded thrust direction at the middle of the interval is turned into the relative
-pitch that points the thrust there: theta_R = asin(i_F . up) + delta, with up the geodetic
-vertical at the predicted mid-interval position and delta the engines' vacuum trim gimbal
-angle (thrust elevation = theta_R - delta; about -0.66 deg: the thrust line through the CG).
-The body follows the thrust direction; alpha is what results. The MECO velocity command is
+Outer loop (pc's, `sim_core.methods.pc.outer_loop`, whose functions it calls): the case's true
+conditions, the pitch-steered flight model, RK4 at `step_s`, a guidance interval of
+GUIDANCE_INTERVAL_S at a held relative pitch (`pc.fly_for`), MECO inside the step at the
+commanded inertial velocity. Every interval a PEG cycle (`peg.cycle.cycle`) is iterated from the
+current state; its commanded thrust direction at the middle of the interval is turned into the
+relative pitch that points the thrust there: theta_R = asin(i_F . up) + delta, with up the
+geodetic vertical at the predicted mid-interval position and delta the engines' vacuum trim
+gimbal angle (thrust elevation = theta_R - delta; about -0.66 deg: the thrust line through the
+CG). The body follows the thrust direction; alpha is what results. The MECO velocity command is
 the cycle's |vd|. Once the burn time to go is below FINAL_HOLD_S the last cycle's inertial
 direction is held (re-pointed each interval) until MECO.
 
@@ -20,7 +20,7 @@ PEG cycles run from staging all the same (converged when they take over), their 
 flown from then on. Air data (dynamic pressure, relative velocity, air-relative flight path
 angle) come from the true state, as a vehicle's air-data and navigation systems measure them.
 
-What the guidance knows (`peg_thrust.PegVehicle`): nominal vacuum thrust at 90%, Isp, the
+What the guidance knows (`peg.thrust.PegVehicle`): nominal vacuum thrust at 90%, Isp, the
 3 g limit, the current mass (navigation); not the case's thrust multiplier nor the
 atmosphere (aero forces are disturbances it meets by re-cycling).
 
@@ -169,7 +169,7 @@ def fly_peg(
     p_true = flight.split_parameters(case.parameters())
     x = case.initial_state()
     dtg = GUIDANCE_INTERVAL_S
-    segments: list[tuple[np.ndarray, float]] = []
+    segments: list[pc.Segment] = []
     log: list[dict[str, Any]] = []
     peg = PegGuidance(x, options)
     cmd = peg.good or peg.last

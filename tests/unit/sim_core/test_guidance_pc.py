@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from sim_core.methods import pc
+from sim_core.methods.pc import sequence
 from sim_core.models import targets
 from sim_core.models.atmosphere.profile import ALTITUDE_GRID_FT, us76_profile
 from sim_core.sim import flight
@@ -104,7 +105,7 @@ def test_start_below_the_inner_altitude_floor_flies_into_box():
     prediction "hit the floor" at its first node, the recoveries raised the pitch into NaN
     predictions and pc gave up at t = 10 s. The floor is now the start's altitude if lower."""
     case = Case.model_validate_json((DATA / "pc_stress_corner0_low_start.json").read_text())
-    assert case.altitude_gd_ft < pc.INNER_ALTITUDE_FLOOR_FT
+    assert case.altitude_gd_ft < sequence.INNER_ALTITUDE_FLOOR_FT
     r = pc.fly_pc(case)
     assert r.summary.in_target_box
     assert not any("altitude floor" in rec for rec in r.details["guidance"][0]["recoveries"])
@@ -120,8 +121,8 @@ def test_recovery_third_event_logged():
     assert sol.ok
     assert np.allclose(
         sol.g[:3],
-        pc.TARGET_VALUES,
-        atol=pc.NEWTON_TOLERANCE * pc.RESIDUAL_SCALE.max(),
+        sequence.TARGET_VALUES,
+        atol=sequence.NEWTON_TOLERANCE * sequence.RESIDUAL_SCALE.max(),
     )
 
 
@@ -131,9 +132,9 @@ def _rk4_nominal(x, theta0, dtg, z, p):
     mult, atm = flight.split_parameters(p)
     nodes = [np.asarray(x, dtype=float)]
     for pitch, dur, n in (
-        (theta0, dtg, pc.N_SEG1),
-        (z[0], z[1], pc.N_SEG2),
-        (z[2], z[3], pc.N_SEG3),
+        (theta0, dtg, sequence.N_SEG1),
+        (z[0], z[1], sequence.N_SEG2),
+        (z[2], z[3], sequence.N_SEG3),
     ):
         for _ in range(n):
             xn, _ = model.step(nodes[-1], pitch, 1e9, mult, atm, dur / n)
@@ -158,4 +159,4 @@ def test_inner_loop_uses_nominal_models_only(dispersed):
         assert np.allclose(pred, ref, rtol=1e-9, atol=1e-6)
         assert not np.allclose(pred[-1], true[-1], rtol=1e-6)
         g = np.asarray(targets.TARGETS(pred[-1])).ravel()
-        assert np.all(np.abs(g[:3] - pc.TARGET_VALUES) <= pc.RESIDUAL_SCALE)
+        assert np.all(np.abs(g[:3] - sequence.TARGET_VALUES) <= sequence.RESIDUAL_SCALE)

@@ -8,6 +8,11 @@ import pytest
 from sim_core.methods import pc_optimal as pco
 from sim_core.methods.optimize import optimize_case
 from sim_core.methods.pc import GuidanceFailed
+from sim_core.methods.pc_optimal.inner_loop import (
+    OPT_G_SCALE,
+    OPT_GUESS_FPA_DEG,
+    OPT_NEWTON_TOLERANCE,
+)
 from sim_core.models import constants as C
 from sim_core.sim import flight
 from sim_core.sim.case import Case
@@ -62,9 +67,9 @@ def test_nominal_intervals_are_newton_retargeted(nominal_optimal):
         pa = np.radians(e["pitch_command_deg"])
         pb = pa + np.radians(e["pitch_rate_command_deg_s"]) * e["guidance_interval_s"]
         _, g = il.predict(np.array(e["state"]), pa, pb, e["guidance_interval_s"], law)
-        tol = pco.OPT_NEWTON_TOLERANCE
-        assert np.all(g / pco.OPT_G_SCALE >= il.lbg - tol)
-        assert np.all(g / pco.OPT_G_SCALE <= il.ubg + tol)
+        tol = OPT_NEWTON_TOLERANCE
+        assert np.all(g / OPT_G_SCALE >= il.lbg - tol)
+        assert np.all(g / OPT_G_SCALE <= il.ubg + tol)
 
 
 def test_descending_guess_is_the_cause_of_the_infeasible_case():
@@ -76,16 +81,16 @@ def test_descending_guess_is_the_cause_of_the_infeasible_case():
     law0 = pco.nominal_law()
     dtg = 5.0
     pa, pb = (pco.law_pitch(law0[:-1], law0[-1], t) for t in (0.0, dtg))
-    law = pco._shift_law(law0, dtg)
+    law = pco.shift_law(law0, dtg)
     assert il.predict(x, pa, pb, dtg, law)[1][3] < C.TARGET_FLIGHT_PATH_I_DEG[0]
     ok, _, xe, _, status = il.solve(x, pa, pb, dtg, law)
     assert not ok and status == "Infeasible_Problem_Detected"
     guess, note = pco.ascending_guess(il, x, pa, pb, dtg, law)
     assert note.startswith("guess predicted MECO FPA")
-    assert il.predict(x, pa, pb, dtg, guess)[1][3] >= pco.OPT_GUESS_FPA_DEG
+    assert il.predict(x, pa, pb, dtg, guess)[1][3] >= OPT_GUESS_FPA_DEG
     ok, sol, xe, _, status = il.solve(x, pa, pb, dtg, guess)
     assert ok, status
-    g = il.predict(x, pa, pb, dtg, sol)[1] / pco.OPT_G_SCALE
+    g = il.predict(x, pa, pb, dtg, sol)[1] / OPT_G_SCALE
     assert np.all(g >= il.lbg - 1e-6) and np.all(g <= il.ubg + 1e-6)
 
 

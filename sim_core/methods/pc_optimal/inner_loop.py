@@ -1,20 +1,20 @@
-"""pc-optimal (not in the thesis): the predictor-corrector of `guidance_pc` with an inner loop
-that maximizes the injected weight over a piecewise-linear pitch law.
+"""pc-optimal's inner loop (not in the thesis): the guidance computer of pc (`pc.inner_loop`:
+nominal models only, baked into the compiled functions) maximizing the injected weight over a
+piecewise-linear pitch law instead of targeting pc's three-segment sequence.
 
-Same outer loop, latency and nominal-only inner loop as `pc.fly_pc`. The inner
-problem: after the current interval, pitch linear in time between OPT_N_NODES equally spaced
-nodes over the remaining burn time T (a variable; MECO velocity = |v(T)| a result), maximum
-injected weight subject to the eq. 4.9 ranges shrunk by OPT_RANGE_MARGIN of their
-half-widths (room for the outer loop's departures from the nominal models). The outer loop
-flies the law itself, sampled at the middle of each outer RK4 step, so each interval's command
-is a pitch and a pitch rate.
+The inner problem: after the current interval, pitch linear in time between OPT_N_NODES
+equally spaced nodes [rad] over the remaining burn time T [s] (a variable; MECO velocity =
+|v(T)| a result), maximum injected weight [lb] subject to the eq. 4.9 ranges shrunk by
+OPT_RANGE_MARGIN of their half-widths (room for the outer loop's departures from the nominal
+models).
 
-Solving it (README, "pc-optimal"): IPOPT with exact Hessian every OPT_REOPTIMIZE_EVERY-th
-interval; between, the previous optimum shifted by one interval is corrected by Newton steps
-on the KKT system of its active constraints with the Lagrangian Hessian of the last IPOPT
-optimum (`OptimalInnerLoop.retarget`: a few constraint Jacobians, no Hessian), which meets the
-active ranges again and keeps the law stationary to first order. IPOPT takes over whenever
-those steps fail (active set changed, step too long, no convergence).
+Solving it (README, "pc-optimal"): IPOPT with exact Hessian (`OptimalInnerLoop.solve`)
+every reoptimize_every-th interval; between, the previous optimum shifted by one interval is
+corrected by Newton steps on the KKT system of its active constraints with the Lagrangian
+Hessian of the last IPOPT optimum (`OptimalInnerLoop.retarget`: a few constraint Jacobians,
+no Hessian), which meets the active ranges again and keeps the law stationary to first order.
+IPOPT takes over whenever those steps fail (active set changed, step too long, no
+convergence).
 
 Guess check (issue 17): with the apsides and the altitude inside their ranges, the MECO flight
 path angle is fixed up to its sign, so the feasible set has an ascending branch (MECO before
@@ -25,34 +25,29 @@ infeasibility there ("Infeasible_Problem_Detected"); such a guess is first biase
 until it predicts the ascending side (`ascending_guess`).
 """
 
-import math
-import time
 from functools import cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
 
 from sim_core.compiled import codegen
-from sim_core.methods.pc import (
+from sim_core.methods.ipopt_options import ipopt_options
+from sim_core.methods.pc.sequence import (
     CONVERGED_STATUSES,
-    MAX_FAILED_INTERVALS,
-    MAX_INTERVALS,
-    MIN_TIME_TO_GO_S,
     N_SEG1,
     PITCH_LIMITS_DEG,
     PITCH_SCALE_RAD,
     TIME_MAX_S,
     W_SCALE_LB,
+    WEIGHT,
     GuidanceFailed,
-    _fly_law,
-    guidance_interval,
 )
 from sim_core.models import constants as C
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables
 from sim_core.models.dynamics import N_MULT, N_STATE, atmosphere_at
-from sim_core.sim import flight, results
+from sim_core.sim import flight
 from sim_core.sim.case import Case
 
 OPT_N_NODES = 6
@@ -75,10 +70,8 @@ OPT_WARM_OPTIONS: dict[str, object] = {
     "ipopt.warm_start_mult_bound_push": 1e-6,
     "ipopt.mu_init": 1e-5,
 }
-# --- re-optimization schedule and Newton re-targeting (README, "pc-optimal") -----------------
-OPT_REOPTIMIZE_EVERY = 1_000_000  # IPOPT every k-th interval (1: every interval)
+# --- Newton re-targeting (README, "pc-optimal") ----------------------------------------------
 OPT_NEWTON_MAX_ITERATIONS = 4
-OPT_HESSIAN_EVERY = 1_000_000  # Lagrangian Hessian re-evaluated every m-th Newton interval
 OPT_NEWTON_TOLERANCE = 1e-4  # active-constraint residual, scaled (1e-4 nmi: 1/45 of the margin)
 OPT_NEWTON_MAX_STEP = 0.5  # scaled: 5 deg of pitch, 50 s of T; longer -> IPOPT
 # active constraint: |lam_g| above this fraction of the largest (IPOPT leaves ~1e-8 on the
@@ -88,7 +81,6 @@ OPT_ACTIVE_MULTIPLIER_RATIO = 1e-3
 OPT_GUESS_FPA_DEG = 0.5  # a descending guess is biased up until it predicts this MECO FPA
 OPT_GUESS_BIAS_DEG = (1.0, 2.0, 4.0, 8.0, 16.0)  # tried in turn (the last one if none does)
 
-_WEIGHT = N_STATE - 2
 _FPA = 3
 
 
@@ -111,12 +103,24 @@ def law_pitch(nodes_rad: np.ndarray, T_s: float, tau_s: float) -> float:
     return float(np.interp(tau_s, grid, nodes_rad))
 
 
-def _shift_law(u: np.ndarray, dt_s: float) -> np.ndarray:
+def shift_law(u: np.ndarray, dt_s: float) -> np.ndarray:
     """The law (nodes [rad], T [s]) restarted dt later: re-sampled on the shorter span."""
     nodes, T = u[:-1], float(u[-1])
     T_new = max(T - dt_s, OPT_T_BOUNDS_S[0])
     tau = dt_s + np.linspace(0.0, T_new, len(nodes))
     return np.r_[[law_pitch(nodes, T, t) for t in tau], T_new]
+
+
+class LawSolve(NamedTuple):
+    """One solve of the inner problem: converged, the law (nodes [rad], T [s]), the predicted
+    end state (N_STATE: position [ft], velocity [ft/s], weight [lb], time [s]), iterations, the
+    IPOPT status or Newton's note."""
+
+    converged: bool
+    law: np.ndarray
+    end_state: np.ndarray
+    iterations: int
+    status: str
 
 
 class OptimalInnerLoop:
@@ -164,18 +168,14 @@ class OptimalInnerLoop:
         half = 0.5 * (hi - lo)
         self.lbg = (lo + OPT_RANGE_MARGIN * half) / OPT_G_SCALE
         self.ubg = (hi - OPT_RANGE_MARGIN * half) / OPT_G_SCALE
-        opts: dict[str, Any] = {
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "print_time": False,
-            "ipopt.max_iter": OPT_IPOPT_MAX_ITERATIONS,
-            "ipopt.tol": 1e-8,
-            "ipopt.constr_viol_tol": 1e-6,
-            "ipopt.acceptable_iter": 4,
-            "ipopt.acceptable_tol": 1e-3,
-            "ipopt.acceptable_obj_change_tol": 1e-7,
-        }
-        nlp = {"x": u, "p": p, "f": -x[_WEIGHT] / W_SCALE_LB, "g": g / OPT_G_SCALE}
+        opts = ipopt_options(
+            OPT_IPOPT_MAX_ITERATIONS,
+            1e-6,
+            acceptable_iter=4,
+            acceptable_tol=1e-3,
+            acceptable_obj_change_tol=1e-7,
+        )
+        nlp = {"x": u, "p": p, "f": -x[WEIGHT] / W_SCALE_LB, "g": g / OPT_G_SCALE}
         self.solver, _ = codegen.compiled_nlpsol("pco_optimum", nlp, opts)
         # warm-started variant: the previous interval's multipliers (primal-dual warm start)
         self.warm_solver, _ = codegen.compiled_nlpsol("pco_optimum", nlp, opts | OPT_WARM_OPTIONS)
@@ -222,8 +222,8 @@ class OptimalInnerLoop:
         law: np.ndarray,
         wide: bool = False,
         warm: bool = False,
-    ) -> tuple[bool, np.ndarray, np.ndarray, int, str]:
-        """IPOPT -> (ok, law (nodes [rad], T [s]), end state, iterations, status); `warm`:
+    ) -> LawSolve:
+        """IPOPT -> LawSolve (law: nodes [rad], T [s]); `warm`:
         start from the last multipliers too. A converged solve stores its multipliers and the
         Lagrangian Hessian there for `retarget`."""
         lo, hi = self._bounds(law, wide)
@@ -242,7 +242,7 @@ class OptimalInnerLoop:
         if ok:
             self.lam_g = np.asarray(sol["lam_g"]).ravel()
             self.refresh_hessian(x, pa, pb, dtg, self.law(uu))
-        return ok, self.law(uu), xe, int(st["iter_count"]), str(st["return_status"])
+        return LawSolve(ok, self.law(uu), xe, int(st["iter_count"]), str(st["return_status"]))
 
     def refresh_hessian(
         self, x: np.ndarray, pa: float, pb: float, dtg: float, law: np.ndarray
@@ -255,14 +255,14 @@ class OptimalInnerLoop:
 
     def retarget(
         self, x: np.ndarray, pa: float, pb: float, dtg: float, law: np.ndarray
-    ) -> tuple[bool, np.ndarray, np.ndarray, int, str]:
+    ) -> LawSolve:
         """Newton on the KKT system of the last optimum's active constraints, with its
         Lagrangian Hessian: min 1/2 du' H du + grad_f' du s.t. J_A du = bound_A - g_A, from
-        `law` -> (ok, law, end state, iterations, reason if not ok). Fails (for IPOPT to take
+        `law` -> LawSolve (status: "newton", or why not converged). Fails (for IPOPT to take
         over) when the active set changes, a step is longer than OPT_NEWTON_MAX_STEP or a
         bound is crossed."""
         if self.lam_g is None or self.hessian is None:
-            return False, law, np.full(N_STATE, np.nan), 0, "no optimum to re-target from"
+            return LawSolve(False, law, np.full(N_STATE, np.nan), 0, "no optimum to re-target from")
         lam = self.lam_g
         active = np.abs(lam) > OPT_ACTIVE_MULTIPLIER_RATIO * np.max(np.abs(lam))
         upper = lam > 0.0  # CasADi: lam_g > 0 on an upper bound, < 0 on a lower one
@@ -283,12 +283,14 @@ class OptimalInnerLoop:
             step = np.linalg.solve(kkt, np.r_[-grad, bound - g[active]])
             du, lam_a = step[:n_u], step[n_u:]
             if not np.all(np.isfinite(step)) or np.max(np.abs(du)) > OPT_NEWTON_MAX_STEP:
-                return False, law, np.full(N_STATE, np.nan), it, "newton step too long"
+                return LawSolve(False, law, np.full(N_STATE, np.nan), it, "newton step too long")
             if np.any(np.where(upper[active], lam_a < 0.0, lam_a > 0.0)):
-                return False, law, np.full(N_STATE, np.nan), it, "active set changed"
+                return LawSolve(False, law, np.full(N_STATE, np.nan), it, "active set changed")
             u = u + du
             if np.any(u < lo) or np.any(u > hi):
-                return False, law, np.full(N_STATE, np.nan), it, "pitch or time bound reached"
+                return LawSolve(
+                    False, law, np.full(N_STATE, np.nan), it, "pitch or time bound reached"
+                )
             xe, g_new = (np.asarray(a).ravel() for a in self.end(u, pp))
             g_new = g_new / OPT_G_SCALE
             resid = np.max(np.abs(g_new[active] - bound)) if n_a else 0.0
@@ -296,14 +298,14 @@ class OptimalInnerLoop:
                 g_new <= self.ubg + OPT_NEWTON_TOLERANCE
             )
             if not np.all(np.isfinite(xe)):
-                return False, law, xe, it, "nan prediction"
+                return LawSolve(False, law, xe, it, "nan prediction")
             if resid < OPT_NEWTON_TOLERANCE and inside:
                 self.lam_g = np.zeros_like(lam)
                 self.lam_g[active] = lam_a
-                return True, self.law(u), xe, it, "newton"
+                return LawSolve(True, self.law(u), xe, it, "newton")
             if not inside and resid < OPT_NEWTON_TOLERANCE:
-                return False, law, xe, it, "an inactive range was crossed"
-        return False, law, np.full(N_STATE, np.nan), it, "newton: no convergence"
+                return LawSolve(False, law, xe, it, "an inactive range was crossed")
+        return LawSolve(False, law, np.full(N_STATE, np.nan), it, "newton: no convergence")
 
 
 @cache
@@ -340,189 +342,40 @@ def optimize_interval(
     dtg: float,
     law: np.ndarray,
     warm: bool,
-) -> tuple[bool, np.ndarray, np.ndarray, int, str, list[str]]:
+) -> tuple[LawSolve, list[str]]:
     """IPOPT on one interval with the guess check and retries (no multiplier warm start, then
-    wide pitch bounds) -> (ok, law, end state, iterations, status, recoveries)."""
+    wide pitch bounds) -> (the last solve, its iterations the total; recoveries)."""
     law, note = ascending_guess(il, x, pa, pb, dtg, law)
     recoveries = [note] if note else []
-    ok, sol, xe, its, status = il.solve(x, pa, pb, dtg, law, warm=warm and not note)
-    if not ok and warm and not note:
-        recoveries.append(f"{status}: retried without the multiplier warm start")
-        ok, sol, xe, its2, status = il.solve(x, pa, pb, dtg, law)
-        its += its2
-    if not ok:
-        recoveries.append(f"{status}: retried with wide pitch bounds")
-        ok, sol, xe, its2, status = il.solve(x, pa, pb, dtg, law, wide=True)
-        its += its2
-    return ok, sol, xe, its, status, recoveries
+    res = il.solve(x, pa, pb, dtg, law, warm=warm and not note)
+    its = res.iterations
+    if not res.converged and warm and not note:
+        recoveries.append(f"{res.status}: retried without the multiplier warm start")
+        res = il.solve(x, pa, pb, dtg, law)
+        its += res.iterations
+    if not res.converged:
+        recoveries.append(f"{res.status}: retried with wide pitch bounds")
+        res = il.solve(x, pa, pb, dtg, law, wide=True)
+        its += res.iterations
+    return res._replace(iterations=its), recoveries
 
 
 def nominal_law(aero: AeroTables | None = None) -> np.ndarray:
     """The optimum of the pitch law from the nominal initial state (first warm start):
     nodes [rad] and T [s]."""
-    return _nominal(aero)[0]
+    return nominal_optimum(aero)[0]
 
 
 @cache
-def _nominal(aero: AeroTables | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def nominal_optimum(aero: AeroTables | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(nominal law, its multipliers, its Lagrangian Hessian), solved once per process."""
     il = optimal_inner_loop(aero)
     guess = np.r_[np.radians(OPT_NOMINAL_GUESS_DEG), OPT_NOMINAL_GUESS_T_S]
     x0 = Case().initial_state()
-    ok, law, _, _, status = il.solve(x0, guess[0], guess[0], 0.0, guess)
-    if not ok:
-        ok, law, _, _, status = il.solve(x0, guess[0], guess[0], 0.0, guess, wide=True)
-    if not ok:
-        raise GuidanceFailed(f"nominal pc-optimal inner-loop optimum: {status}")
+    res = il.solve(x0, guess[0], guess[0], 0.0, guess)
+    if not res.converged:
+        res = il.solve(x0, guess[0], guess[0], 0.0, guess, wide=True)
+    if not res.converged:
+        raise GuidanceFailed(f"nominal pc-optimal inner-loop optimum: {res.status}")
     assert il.lam_g is not None and il.hessian is not None
-    return law, il.lam_g.copy(), il.hessian.copy()
-
-
-def fly_pc_optimal(
-    case: Case,
-    step_s: float = 1.0,
-    aero: AeroTables | None = None,
-    reoptimize_every: int = OPT_REOPTIMIZE_EVERY,
-    hessian_every: int = OPT_HESSIAN_EVERY,
-) -> results.FlightResult:
-    """Fly `case` with the optimizing predictor-corrector -> FlightResult "pc-optimal".
-
-    reoptimize_every: IPOPT every k-th interval, Newton re-targeting between (1: IPOPT every
-    interval); hessian_every: the Newton steps' Hessian re-evaluated every m-th interval. The
-    first interval starts from the nominal optimum (law, multipliers, Hessian).
-
-    details["guidance"]: per interval time_s, state, pitch_command_deg (at the start of the
-    interval), pitch_rate_command_deg_s, guidance_interval_s, predicted_time_to_go_s,
-    predicted_meco_velocity_fps, predicted_weight_lb, law_deg, iterations, solve_time_s,
-    method ("ipopt" or "newton"), status, recoveries.
-    GuidanceFailed when the inner loop fails irrecoverably or the vehicle ends before MECO.
-    """
-    if not (np.isfinite(step_s) and 0.01 <= step_s <= 10.0):
-        raise ValueError("step_s: must be within 0.01..10 s")
-    if reoptimize_every < 1 or hessian_every < 1:
-        raise ValueError("reoptimize_every, hessian_every: must be at least 1")
-    il = optimal_inner_loop(aero)
-    law, lam_g, hessian = _nominal(aero)  # starts at t = 0; once per process, not timed
-    il.lam_g, il.hessian = lam_g.copy(), hessian.copy()  # every flight starts the same way
-    t_start = time.perf_counter()
-    p_true = flight.split_parameters(case.parameters())
-    x = case.initial_state()
-    dtg = guidance_interval(0.0)
-    pa, pb = law_pitch(law[:-1], law[-1], 0.0), law_pitch(law[:-1], law[-1], dtg)
-    law = _shift_law(law, dtg)
-    v_meco = float("inf")
-    segments: list[tuple[np.ndarray, np.ndarray]] = []
-    log: list[dict[str, Any]] = []
-    failed = 0
-    since_ipopt = since_hessian = 1  # the nominal optimum: the interval before the first
-    end = ""
-    for _ in range(MAX_INTERVALS):
-        t = float(x[7])
-        t0 = time.perf_counter()
-        recoveries: list[str] = []
-        ok, its, method = False, 0, "newton"
-        if since_ipopt < reoptimize_every:
-            if since_hessian >= hessian_every:
-                il.refresh_hessian(x, pa, pb, dtg, law)
-                since_hessian = 0
-            ok, sol, xe, its, status = il.retarget(x, pa, pb, dtg, law)
-            if not ok:
-                recoveries.append(f"{status}: re-optimized")
-        if not ok:
-            method = "ipopt"
-            ok, sol, xe, its2, status, recs = optimize_interval(il, x, pa, pb, dtg, law, bool(log))
-            its += its2
-            recoveries += recs
-            since_ipopt = since_hessian = 0
-        since_ipopt += 1
-        since_hessian += 1
-        if ok:
-            failed = 0
-            law, v_meco = sol, float(np.linalg.norm(xe[3:6]))
-        else:
-            failed += 1
-            recoveries.append(f"no solution ({status}): previous law held")
-            if failed >= MAX_FAILED_INTERVALS:
-                raise GuidanceFailed(
-                    f"pc-optimal inner loop failed {failed} intervals in a row "
-                    f"at t = {t:.1f} s: {status}"
-                )
-        tgo = dtg + float(law[-1])
-        log.append(
-            {
-                "time_s": t,
-                "state": x.tolist(),
-                "pitch_command_deg": math.degrees(pa),
-                "pitch_rate_command_deg_s": math.degrees(pb - pa) / dtg,
-                "guidance_interval_s": dtg,
-                "predicted_time_to_go_s": tgo,
-                "predicted_meco_velocity_fps": v_meco,
-                "predicted_weight_lb": float(xe[_WEIGHT]),
-                "law_deg": np.degrees(law[:-1]).tolist(),
-                "iterations": its,
-                "solve_time_s": time.perf_counter() - t0,
-                "method": method,
-                "status": status,
-                "recoveries": recoveries,
-            }
-        )
-        t_law = t + dtg
-        current = (t, pa, pb, dtg)
-
-        def interval_pitch(tt: float, c: tuple[float, ...] = current) -> float:
-            return c[1] + (c[2] - c[1]) * (tt - c[0]) / c[3]
-
-        def law_of_t(tt: float, lw: np.ndarray = law, t_l: float = t_law) -> float:
-            return law_pitch(lw[:-1], lw[-1], tt - t_l)
-
-        if tgo < MIN_TIME_TO_GO_S:
-            states, pitches, end = _fly_law(x, interval_pitch, dtg, v_meco, p_true, step_s, aero)
-            segments.append((states, pitches))
-            x = states[-1]
-            if not end:
-                big = 2.0 * float(law[-1]) + MIN_TIME_TO_GO_S  # ends at MECO, v_I = v_meco
-                states, pitches, end = _fly_law(x, law_of_t, big, v_meco, p_true, step_s, aero)
-                segments.append((states, pitches))
-                x = states[-1]
-            break
-        states, pitches, end = _fly_law(x, interval_pitch, dtg, v_meco, p_true, step_s, aero)
-        segments.append((states, pitches))
-        x = states[-1]
-        if end:
-            break
-        dtg = guidance_interval(float(x[7]))
-        pa, pb = law_pitch(law[:-1], law[-1], 0.0), law_pitch(law[:-1], law[-1], dtg)
-        law = _shift_law(law, dtg)
-    else:
-        end = "time_limit"
-    if end != "meco":
-        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
-    return _result(segments, end, p_true, aero, log, step_s, t_start)
-
-
-def _result(
-    segments: list[tuple[np.ndarray, np.ndarray]],
-    end: str,
-    p: tuple[ca.DM, ca.DM],
-    aero: AeroTables | None,
-    log: list[dict[str, Any]],
-    step_s: float,
-    t_start: float,
-) -> results.FlightResult:
-    """Concatenate the outer-loop segments (each one's first state is the previous one's
-    last) into a FlightResult; histories with the pitch flown at each state."""
-    model = flight.pitch_model(aero)
-    all_states, hists = [], []
-    for k, (s, pitches) in enumerate(segments):
-        s, pitches = (s, pitches) if k == 0 else (s[1:], pitches[1:])
-        for xi, th in zip(s, pitches, strict=True):
-            all_states.append(xi)
-            hists.append(model.histories(xi[None, :], np.array([th]), p)[0])  # type: ignore[arg-type]
-    raw = flight.RawFlight(np.vstack(all_states), end)
-    return results.flight_result(
-        "pc-optimal",
-        raw,
-        np.vstack(hists),
-        time.perf_counter() - t_start,
-        {"step_s": step_s, "guidance": log},
-    )
+    return res.law, il.lam_g.copy(), il.hessian.copy()

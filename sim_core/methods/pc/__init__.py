@@ -1,0 +1,56 @@
+"""Predictor-corrector guidance (thesis 4.2): a nominal-model inner loop re-targets the orbit
+every guidance interval; the outer loop flies the "actual" vehicle at the held pitch command.
+
+- `sequence`: the event sequence the inner loop predicts (three pitch segments, unknowns
+  z = (c1 [rad], c2 [s], c3 [rad], t3 [s])), its targets (eq. 4.9 middles), scales, schedule
+  (thesis 4.2.2) and limits; `GuidanceFailed`.
+- `inner_loop`: the guidance computer (thesis 4.2.1): prediction on nominal models, damped
+  Newton on the squared system, IPOPT feasibility fallback, the nominal optimum.
+- `recovery`: the automatic recovery checks (thesis fig. 4.6) and one interval's solve.
+- `outer_loop`: the true vehicle between solves, warm starts, closing to MECO, the result
+  (`fly_pc`); its `fly_law`/`fly_for`/`segments_result` serve pc-optimal, nn and peg too.
+
+"pc-optimal" (not in the thesis, `sim_core.methods.pc_optimal`) flies the same loops with an
+inner loop that maximizes the injected weight over a piecewise-linear pitch law.
+"""
+
+from sim_core.methods.pc.inner_loop import (
+    Evaluation,
+    NewtonResult,
+    Solution,
+    damped_newton,
+    inner_loop,
+    nominal_solution,
+    predict_states,
+)
+from sim_core.methods.pc.outer_loop import (
+    Segment,
+    fly_for,
+    fly_law,
+    fly_pc,
+    pc_loop,
+    segments_result,
+    shift_warm_start,
+)
+from sim_core.methods.pc.recovery import solve_interval
+from sim_core.methods.pc.sequence import GuidanceFailed, guidance_interval
+
+__all__ = [
+    "Evaluation",
+    "GuidanceFailed",
+    "NewtonResult",
+    "Segment",
+    "Solution",
+    "damped_newton",
+    "fly_for",
+    "fly_law",
+    "fly_pc",
+    "guidance_interval",
+    "inner_loop",
+    "nominal_solution",
+    "pc_loop",
+    "predict_states",
+    "segments_result",
+    "shift_warm_start",
+    "solve_interval",
+]

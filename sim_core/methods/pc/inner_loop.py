@@ -1,0 +1,391 @@
+"""The predictor-corrector's inner loop, the "guidance computer" (thesis 4.2.1): prediction
+of the event sequence (`sequence`) and its targeting.
+
+NOMINAL models only (100% thrust and aero, US76, no wind), baked into the compiled functions
+as constants, so the inner loop cannot see the case's true conditions.
+
+Targeting: the flight path angle range (0.05-60 deg) is an inequality, and with the apsides
+and altitude fixed the MECO flight path angle is determined (the radius fixes it on the
+ascending branch): it is a check, not a fourth equation. That leaves 3 equations in 4
+unknowns, the one-parameter family of solutions the thesis' NPSOL targeting chose from by
+staying near its start point. We square the system the same way, explicitly: the 4th
+equation keeps the solution on the hyperplane through the warm start orthogonal to the null
+direction n0 of the scaled Jacobian at the warm start, n0 . (u - u0) = 0 (u: the scaled
+controls z / Z_SCALE). To first order that is the minimum-norm correction of the warm start;
+it makes the step unique and lets a plain damped Newton method (`damped_newton`, shared with
+nn's closing re-target) with exact CasADi Jacobians converge quadratically. Line search on
+the residual norm; fallback: an IPOPT feasibility solve (closest scaled controls to the warm
+start meeting the targets within the bounds).
+
+Warm starts: the first from the optimum of the event sequence from the nominal initial state
+(`nominal_solution`: IPOPT, maximum injected weight, solved once per process); pitch bounds
++-PITCH_BOUND_DEG of the warm start, c2 within [one interval, time-to-go - one interval]
+(`default_bounds`).
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cache
+from typing import Any, NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from sim_core.compiled import codegen
+from sim_core.methods.ipopt_options import ipopt_options
+from sim_core.methods.pc.sequence import (
+    ARMIJO,
+    CONVERGED_STATUSES,
+    IPOPT_MAX_ITERATIONS,
+    IPOPT_TOLERANCE,
+    LINE_SEARCH_HALVINGS,
+    N_SEG1,
+    N_SEG2,
+    N_SEG3,
+    N_TARGETED,
+    N_Z,
+    NEWTON_MAX_ITERATIONS,
+    NEWTON_TOLERANCE,
+    NOMINAL_GUESS,
+    PITCH_BOUND_DEG,
+    PITCH_LIMITS_DEG,
+    RESIDUAL_SCALE,
+    T3_MIN_S,
+    TARGET_VALUES,
+    TIME_MAX_S,
+    W_SCALE_LB,
+    WEIGHT,
+    Z_SCALE,
+    GuidanceFailed,
+)
+from sim_core.models import constants as C
+from sim_core.models import targets
+from sim_core.models.aero import AeroTables
+from sim_core.models.dynamics import ALTITUDE, N_MULT, N_STATE, atmosphere_at
+from sim_core.sim import flight
+from sim_core.sim.case import Case
+from sim_core.sim.rk4 import rk4_step
+
+
+@dataclass
+class Evaluation:
+    """One inner-loop prediction: targets g (4, TARGETS order), scaled residual r (3) and its
+    Jacobian in the scaled controls (3 x 4), end state, energy after segment 2 and at the end
+    [ft^2/s^2], minimum altitude [ft]."""
+
+    g: np.ndarray
+    r: np.ndarray
+    jac: np.ndarray
+    x_end: np.ndarray
+    energy_seg2: float
+    energy_end: float
+    altitude_min_ft: float
+
+    @property
+    def finite(self) -> bool:
+        return bool(np.all(np.isfinite(self.r)) and np.all(np.isfinite(self.jac)))
+
+
+class InnerLoop:
+    """The guidance computer's compiled functions, nominal models baked in (thesis 4.2.1).
+
+    predict(x, theta0, dtg, z) -> states at every RK4 node (8 x (1 + N_SEG1+N_SEG2+N_SEG3));
+    evaluate(x, theta0, dtg, z) -> (TARGETS(x_end), d TARGETS[:3] / dz, x_end, energy after
+    segment 2, minimum altitude). z = (c1 [rad], c2 [s], c3 [rad], t3 [s]).
+    """
+
+    def __init__(self, aero: AeroTables | None) -> None:
+        self.model = flight.pitch_model(aero)
+        key = self.model.key  # with sim_core's code, what determines the compiled functions
+        self.predict = codegen.compiled_function("pc_predict", self._predict_fn, key)
+        self.evaluate = codegen.compiled_function("pc_evaluate", self._evaluate_fn, key)
+        opts = ipopt_options(IPOPT_MAX_ITERATIONS, NEWTON_TOLERANCE)
+        # IPOPT on the scaled controls u = z / Z_SCALE; p = (x, theta0, dtg, u_ref)
+        self.feasibility, _ = codegen.compiled_nlpsol(
+            "pc_feasibility", self._feasibility_nlp, opts, key
+        )
+        self.optimal, _ = codegen.compiled_nlpsol(
+            "pc_sequence_optimum", self._optimal_nlp, opts, key
+        )
+
+    @staticmethod
+    def _nominal() -> tuple[ca.DM, ca.DM]:
+        """The guidance computer's knowledge: nominal models only."""
+        nominal = Case().parameters()
+        return ca.DM(nominal[:N_MULT]), ca.DM(nominal[N_MULT:].tolist())
+
+    def _graph(self) -> tuple[list[Any], list[str], list[Any], Any, Any]:
+        """(args, names, RK4 nodes, state after segment 2, end state) from symbols."""
+        x0 = ca.MX.sym("x", N_STATE)
+        theta0 = ca.MX.sym("theta0")
+        dtg = ca.MX.sym("dtg")
+        z = ca.MX.sym("z", N_Z)
+        nodes: list[Any] = [x0]
+        x2, x3 = self._sequence(x0, theta0, dtg, z, *self._nominal(), nodes)
+        return [x0, theta0, dtg, z], ["x", "theta0", "dtg", "z"], nodes, x2, x3
+
+    def _predict_fn(self) -> ca.Function:
+        args, names, nodes, _, _ = self._graph()
+        return ca.Function("pc_predict", args, [ca.horzcat(*nodes)], names, ["states"])
+
+    def _evaluate_fn(self) -> ca.Function:
+        args, names, nodes, x2, x3 = self._graph()
+        g = targets.TARGETS(x3)
+        alt_min = ca.mmin(ca.vertcat(*[ALTITUDE(n) for n in nodes]))
+
+        def energy(xx: Any) -> Any:
+            return 0.5 * ca.dot(xx[3:6], xx[3:6]) - C.MU_FT3_S2 / ca.norm_2(xx[0:3])
+
+        return ca.Function(
+            "pc_evaluate",
+            args,
+            [g, ca.jacobian(g[:N_TARGETED], args[3]), x3, energy(x2), energy(x3), alt_min],
+            names,
+            ["g", "jac", "x_end", "energy_seg2", "energy_end", "altitude_min"],
+        )
+
+    def _residual(self) -> tuple[Any, Any, Any, Any]:
+        """(u, p, scaled residual, end state) of the sequence in the scaled controls."""
+        u = ca.MX.sym("u", N_Z)
+        p = ca.MX.sym("p", N_STATE + 2 + N_Z)
+        _, xe = self._sequence(
+            p[:N_STATE], p[N_STATE], p[N_STATE + 1], u * Z_SCALE, *self._nominal(), []
+        )
+        res = (targets.TARGETS(xe)[:N_TARGETED] - TARGET_VALUES) / RESIDUAL_SCALE
+        return u, p, res, xe
+
+    def _feasibility_nlp(self) -> dict[str, Any]:
+        u, p, res, _ = self._residual()
+        return {"x": u, "p": p, "f": ca.sumsqr(u - p[N_STATE + 2 :]), "g": res}
+
+    def _optimal_nlp(self) -> dict[str, Any]:
+        u, p, res, xe = self._residual()
+        return {"x": u, "p": p, "f": -xe[WEIGHT] / W_SCALE_LB, "g": res}
+
+    def _sequence(
+        self, x: Any, theta0: Any, dtg: Any, z: Any, mult: Any, atm: Any, nodes: list[Any]
+    ) -> tuple[Any, Any]:
+        """(state after segment 2, end state) of the event sequence; appends every RK4 node."""
+
+        def seg(xs: Any, pitch: Any, duration: Any, n: int) -> Any:
+            def f(xx: Any) -> Any:
+                return self.model.rhs(xx, pitch, mult, atmosphere_at(xx, atm))
+
+            for _ in range(n):
+                xs = rk4_step(f, xs, duration / n)
+                nodes.append(xs)
+            return xs
+
+        x2 = seg(seg(x, theta0, dtg, N_SEG1), z[0], z[1], N_SEG2)
+        return x2, seg(x2, z[2], z[3], N_SEG3)
+
+    def eval(self, x: np.ndarray, theta0: float, dtg: float, z: np.ndarray) -> Evaluation:
+        """Numbers of one prediction (see `Evaluation`)."""
+        g, jac, xe, e2, e3, hmin = self.evaluate(x, theta0, dtg, z)
+        g = np.asarray(g).ravel()
+        r = (g[:N_TARGETED] - TARGET_VALUES) / RESIDUAL_SCALE
+        j = np.asarray(jac) * Z_SCALE[None, :] / RESIDUAL_SCALE[:, None]
+        return Evaluation(g, r, j, np.asarray(xe).ravel(), float(e2), float(e3), float(hmin))
+
+
+@cache
+def inner_loop(aero: AeroTables | None = None) -> InnerLoop:
+    """The inner loop's compiled functions, built once per process."""
+    return InnerLoop(aero)
+
+
+def predict_states(
+    x: np.ndarray, theta0_rad: float, dtg_s: float, z: np.ndarray, aero: AeroTables | None = None
+) -> np.ndarray:
+    """The inner loop's predicted trajectory (n, 8) from x: theta0 for dtg, c1 for c2, c3 for
+    t3 (z = (c1 [rad], c2 [s], c3 [rad], t3 [s])), on nominal models only."""
+    return np.asarray(inner_loop(aero).predict(x, theta0_rad, dtg_s, z)).T
+
+
+@dataclass
+class Solution:
+    """One inner-loop solve: controls z, predicted end targets, MECO velocity c4 [ft/s],
+    time-to-go [s] (from the current time), iterations, recoveries and how it was solved."""
+
+    ok: bool
+    z: np.ndarray
+    g: np.ndarray
+    c4_fps: float
+    time_to_go_s: float
+    iterations: int = 0
+    method: str = ""
+    recoveries: list[str] = field(default_factory=list)
+    reason: str = ""
+
+
+def solution(
+    ev: Evaluation, z: np.ndarray, dtg_s: float, iterations: int, method: str, recoveries: list[str]
+) -> Solution:
+    """The Solution of a converged, acceptable prediction `ev` of controls z."""
+    return Solution(
+        True,
+        z,
+        ev.g,
+        float(np.linalg.norm(ev.x_end[3:6])),
+        float(dtg_s + z[1] + z[3]),
+        iterations,
+        method,
+        recoveries,
+    )
+
+
+@dataclass
+class Bounds:
+    """Bounds on z = (c1 [rad], c2 [s], c3 [rad], t3 [s])."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def clip(self, z: np.ndarray) -> np.ndarray:
+        return np.minimum(np.maximum(z, self.lo), self.hi)
+
+
+def default_bounds(z_warm: np.ndarray, dtg_s: float) -> Bounds:
+    """Thesis 4.2.1: pitch +-PITCH_BOUND_DEG about the warm start, c2 from one interval to the
+    time-to-go minus one interval, t3 at least T3_MIN_S."""
+    lim_lo, lim_hi = (a * C.DEG for a in PITCH_LIMITS_DEG)
+    b = PITCH_BOUND_DEG * C.DEG
+    rest = float(z_warm[1] + z_warm[3])  # time-to-go after the current interval
+    c2_lo = min(dtg_s, 0.5 * rest)  # near the end the two segments share what is left
+    c2_hi = max(rest - dtg_s, c2_lo)
+    lo = np.array([max(z_warm[0] - b, lim_lo), c2_lo, max(z_warm[2] - b, lim_lo), T3_MIN_S])
+    hi = np.array([min(z_warm[0] + b, lim_hi), c2_hi, min(z_warm[2] + b, lim_hi), TIME_MAX_S])
+    return Bounds(lo, hi)
+
+
+class NewtonResult(NamedTuple):
+    """A damped Newton solve: converged, the last iterate (the caller's variables, e.g. z =
+    (c1 [rad], c2 [s], c3 [rad], t3 [s])), its prediction, iterations, why not converged."""
+
+    converged: bool
+    z: np.ndarray
+    evaluation: Evaluation
+    iterations: int
+    note: str
+
+
+# v -> (its prediction, F(v), dF/dv): the system, its first n_targeted rows the targets
+NewtonSystem = Callable[[np.ndarray], tuple[Evaluation, np.ndarray, np.ndarray]]
+# (v, Newton step, step length) -> the trial point (projected on the caller's bounds)
+NewtonTrial = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
+
+
+def damped_newton(
+    system: NewtonSystem, trial: NewtonTrial, v: np.ndarray, n_targeted: int
+) -> NewtonResult:
+    """Damped Newton on F(v) = 0 from v: the step halved (LINE_SEARCH_HALVINGS at most) until
+    |F| falls by the Armijo factor; converged when the first n_targeted rows of F (the
+    targets) are all below NEWTON_TOLERANCE, within NEWTON_MAX_ITERATIONS."""
+    ev, F, J = system(v)
+    if not ev.finite:
+        return NewtonResult(False, v, ev, 0, "nan prediction")
+    for it in range(1, NEWTON_MAX_ITERATIONS + 1):
+        if np.max(np.abs(F[:n_targeted])) < NEWTON_TOLERANCE:
+            return NewtonResult(True, v, ev, it - 1, "")
+        try:
+            dv = -np.linalg.solve(J, F)
+        except np.linalg.LinAlgError:
+            return NewtonResult(False, v, ev, it, "singular Jacobian")
+        f0 = float(np.linalg.norm(F))
+        alpha = 1.0
+        for _ in range(LINE_SEARCH_HALVINGS):
+            v_try = trial(v, dv, alpha)
+            ev_try, F_try, J_try = system(v_try)
+            if ev_try.finite and np.linalg.norm(F_try) <= (1.0 - ARMIJO * alpha) * f0:
+                break
+            alpha *= 0.5
+        else:
+            return NewtonResult(False, v, ev, it, "line search failed")
+        v, ev, F, J = v_try, ev_try, F_try, J_try
+    ok = bool(np.max(np.abs(F[:n_targeted])) < NEWTON_TOLERANCE)
+    return NewtonResult(ok, v, ev, NEWTON_MAX_ITERATIONS, "" if ok else "no convergence")
+
+
+def newton(
+    il: InnerLoop, x: np.ndarray, theta0: float, dtg: float, z0: np.ndarray, bounds: Bounds
+) -> NewtonResult:
+    """Damped Newton on the square system [r(u); n0 . (u - u0)] = 0 in u = z / Z_SCALE
+    (module docstring), exact Jacobians, backtracking on |F|, projected on the bounds."""
+    z = bounds.clip(z0)
+    u0 = z / Z_SCALE
+    ev = il.eval(x, theta0, dtg, z)
+    if not ev.finite:
+        return NewtonResult(False, z, ev, 0, "nan prediction")
+    n0 = np.linalg.svd(ev.jac)[2][-1]
+
+    def system(zz: np.ndarray) -> tuple[Evaluation, np.ndarray, np.ndarray]:
+        e = ev if zz is z else il.eval(x, theta0, dtg, zz)
+        return e, np.r_[e.r, n0 @ (zz / Z_SCALE - u0)], np.vstack([e.jac, n0])
+
+    def trial(zz: np.ndarray, du: np.ndarray, alpha: float) -> np.ndarray:
+        return bounds.clip((zz / Z_SCALE + alpha * du) * Z_SCALE)
+
+    return damped_newton(system, trial, z, N_TARGETED)
+
+
+class IpoptResult(NamedTuple):
+    """An IPOPT solve of the inner loop: converged, z = (c1 [rad], c2 [s], c3 [rad], t3 [s]),
+    iterations, IPOPT's return status."""
+
+    converged: bool
+    z: np.ndarray
+    iterations: int
+    status: str
+
+
+def ipopt(
+    solver: ca.Function,
+    x: np.ndarray,
+    theta0: float,
+    dtg: float,
+    z0: np.ndarray,
+    bounds: Bounds,
+) -> IpoptResult:
+    """IPOPT on the scaled controls (feasibility: closest to z0; or maximum weight)."""
+    u0 = bounds.clip(z0) / Z_SCALE
+    sol = solver(
+        x0=u0,
+        p=np.r_[x, theta0, dtg, u0],
+        lbx=bounds.lo / Z_SCALE,
+        ubx=bounds.hi / Z_SCALE,
+        lbg=-IPOPT_TOLERANCE,
+        ubg=IPOPT_TOLERANCE,
+    )
+    st = solver.stats()
+    z = np.asarray(sol["x"]).ravel() * Z_SCALE
+    status = st["return_status"]
+    return IpoptResult(status in CONVERGED_STATUSES, z, int(st["iter_count"]), status)
+
+
+def rejection(ev: Evaluation) -> str:
+    """'' if a converged prediction is acceptable, else why not (FPA check, bound orbit)."""
+    if ev.energy_end >= 0.0:
+        return "hyperbolic orbit"
+    if ev.g[3] < C.TARGET_FLIGHT_PATH_I_DEG[0]:
+        return f"flight path angle {ev.g[3]:.3f} deg below the eq. 4.9 range"
+    return ""
+
+
+@cache
+def nominal_solution(aero: AeroTables | None = None) -> Solution:
+    """The optimum of the event sequence from the nominal initial state (thesis 4.2.1: the
+    first initial guesses), maximum injected weight with the targets met; solved once."""
+    il = inner_loop(aero)
+    x0 = Case().initial_state()
+    z0 = np.array(NOMINAL_GUESS)
+    wide = Bounds(
+        np.array([PITCH_LIMITS_DEG[0] * C.DEG, T3_MIN_S, PITCH_LIMITS_DEG[0] * C.DEG, T3_MIN_S]),
+        np.array(
+            [PITCH_LIMITS_DEG[1] * C.DEG, TIME_MAX_S, PITCH_LIMITS_DEG[1] * C.DEG, TIME_MAX_S]
+        ),
+    )
+    opt = ipopt(il.optimal, x0, 0.0, 0.0, z0, wide)
+    ev = il.eval(x0, 0.0, 0.0, opt.z)
+    if not opt.converged or rejection(ev):
+        raise GuidanceFailed(f"nominal inner-loop optimum: {opt.status} {rejection(ev)}")
+    return solution(ev, opt.z, 0.0, opt.iterations, "ipopt optimum", [])

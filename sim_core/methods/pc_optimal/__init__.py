@@ -1,0 +1,29 @@
+"""pc-optimal (not in the thesis): the predictor-corrector (`sim_core.methods.pc`) with an
+inner loop that maximizes the injected weight over a piecewise-linear pitch law.
+
+- `inner_loop`: the nominal-model NLP (pitch nodes [rad], burn time [s]), IPOPT, the Newton
+  re-targeting on its active constraints, the guess check, the nominal optimum;
+- `outer_loop`: the flight (`fly_pc_optimal`), pc's outer loop flying the law.
+"""
+
+from sim_core.methods.pc_optimal.inner_loop import (
+    LawSolve,
+    OptimalInnerLoop,
+    ascending_guess,
+    law_pitch,
+    nominal_law,
+    optimal_inner_loop,
+    shift_law,
+)
+from sim_core.methods.pc_optimal.outer_loop import fly_pc_optimal
+
+__all__ = [
+    "LawSolve",
+    "OptimalInnerLoop",
+    "ascending_guess",
+    "fly_pc_optimal",
+    "law_pitch",
+    "nominal_law",
+    "optimal_inner_loop",
+    "shift_law",
+]
