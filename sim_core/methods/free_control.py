@@ -8,7 +8,6 @@ table optimum is the cost of the thesis' control parameterization (issue: report
 Warm-started from the table optimum's trajectory.
 """
 
-import os
 import time
 from dataclasses import dataclass
 from functools import cache
@@ -17,6 +16,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from sim_core.methods.ipopt_options import ipopt_options
 from sim_core.methods.optimize import (
     ALPHA_BOUNDS_DEG,
     MECO_VELOCITY_BOUNDS_FPS,
@@ -107,14 +107,7 @@ class FreeControlProblem:
         self.ubg = np.r_[np.zeros(self.n_eq), hi_t, MECO_VELOCITY_BOUNDS_FPS[1] / 1000.0]
         w = ca.vertcat(ca.vec(xn), an, tf)
         self.unpack = ca.Function("unpack", [w], [x_phys, an, tf])
-        opts: dict[str, Any] = {
-            "ipopt.print_level": int(os.environ.get("ASCENT_IPOPT_PRINT", "0")),
-            "ipopt.sb": "yes",
-            "print_time": False,
-            "ipopt.max_iter": 300,
-            "ipopt.tol": 1e-8,
-            "ipopt.constr_viol_tol": 1e-8,
-        }
+        opts = ipopt_options(300, 1e-8)
         nlp: dict[str, Any] = {"x": w, "p": p, "f": -xf[6] / W_SCALE_LB, "g": g}
         self.solver = ca.nlpsol("free_control", "ipopt", nlp, opts)
         self.n_w = w.numel()

@@ -31,7 +31,6 @@ NON_OPTIMAL_MARGIN_LB runs the other strategies and keeps the best.
 """
 
 import io
-import os
 import time
 from dataclasses import dataclass, field
 from functools import cache, cached_property
@@ -41,6 +40,7 @@ import casadi as ca
 import numpy as np
 
 from sim_core.compiled import codegen, disk_cache
+from sim_core.methods.ipopt_options import ipopt_options
 from sim_core.models import constants as C
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables
@@ -141,23 +141,19 @@ class TableProblem:
         self.key = f"{self.model.key} dt={dt_s!r} n={self.n_steps}"
         self.lbg = np.r_[targets.LOWER, MECO_VELOCITY_BOUNDS_FPS[0]] / G_SCALE
         self.ubg = np.r_[targets.UPPER, MECO_VELOCITY_BOUNDS_FPS[1]] / G_SCALE
-        self.opts: dict[str, Any] = {
-            "ipopt.print_level": int(os.environ.get("ASCENT_IPOPT_PRINT", "0")),
-            "ipopt.sb": "yes",
-            "print_time": False,
-            "ipopt.max_iter": 150,
-            "ipopt.tol": 1e-8,
-            "ipopt.constr_viol_tol": 1e-7,
-            # The thesis' model is piecewise smooth (linear table interpolation, alpha-table
-            # hinges, throttle limit): near an optimum IPOPT can cycle between kinks at a
-            # dual infeasibility of ~1e-3 with the objective fixed to 1e-6 (0.05 lb). Accept
-            # that level when the constraints hold tightly and the objective has stopped.
-            "ipopt.acceptable_iter": 4,
-            "ipopt.acceptable_tol": 1e-2,
-            "ipopt.acceptable_dual_inf_tol": 1e-2,
-            "ipopt.acceptable_constr_viol_tol": 1e-7,
-            "ipopt.acceptable_obj_change_tol": 1e-6,
-        }
+        # The thesis' model is piecewise smooth (linear table interpolation, alpha-table
+        # hinges, throttle limit): near an optimum IPOPT can cycle between kinks at a
+        # dual infeasibility of ~1e-3 with the objective fixed to 1e-6 (0.05 lb). Accept
+        # that level when the constraints hold tightly and the objective has stopped.
+        self.opts = ipopt_options(
+            150,
+            1e-7,
+            acceptable_iter=4,
+            acceptable_tol=1e-2,
+            acceptable_dual_inf_tol=1e-2,
+            acceptable_constr_viol_tol=1e-7,
+            acceptable_obj_change_tol=1e-6,
+        )
         self.end_state = codegen.compiled_function(
             "table_end_state",
             lambda: ca.Function(
