@@ -51,10 +51,10 @@ def _pc_optimal() -> None:
 
 
 def _nn() -> None:
-    from sim_core.methods.nn import guidance as guidance_nn
+    from sim_core.methods.nn import guidance as nn_guidance
 
     _pc()
-    guidance_nn._features()
+    nn_guidance._features()
 
 
 def _peg() -> None:

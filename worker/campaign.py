@@ -87,7 +87,7 @@ PRESETS: dict[str, dict[str, object]] = {
     # thesis chapter 5: 500 cases, Table 5.1 dispersions, every method; openloop flies the
     # nominal optimum's table (thesis fig. 5.1); nn and nn-thesis fly the shipped model
     # (sim_core/data/nn_model_default.json) unless settings.nn_model_path names another
-    # (e.g. "thesis-1sigma", the thesis' training domain: guidance_nn.MODELS);
+    # (e.g. "thesis-1sigma", the thesis' training domain: sim_core.methods.nn.guidance.MODELS);
     # peg-delayed (not in the thesis) is the industry baseline, 100% in the box (README)
     "thesis": {
         "name": "thesis",

@@ -133,7 +133,7 @@ def _nn(case: Case, s: MethodSettings, thesis: bool) -> FlightResult:
 
 
 def run_nn(case: Case, s: MethodSettings) -> FlightResult:
-    """Neural-network guidance with our re-target and domain guard (guidance_nn)."""
+    """Neural-network guidance with our re-target and domain guard (sim_core.methods.nn)."""
     return _nn(case, s, thesis=False)
 
 
@@ -155,7 +155,7 @@ def _peg(case: Case, s: MethodSettings, delayed: bool) -> FlightResult:
 
 
 def run_peg(case: Case, s: MethodSettings) -> FlightResult:
-    """Powered Explicit Guidance from staging, the body along the thrust (guidance_peg)."""
+    """Powered Explicit Guidance from staging, the body along the thrust (sim_core.methods.peg)."""
     return _peg(case, s, delayed=False)
 
 

@@ -14,6 +14,9 @@ the CasADi functions every method shares:
 
 `fly(...)` loops chunks (a few calls per trajectory) until the run has ended, locates MECO
 and classifies the end (END_REASONS).
+
+Why one module of ~410 lines: `FlightModel` is one class, the compiled functions every method
+shares; its parts (step, chunk, MECO, outputs, batch) build on each other's graphs.
 """
 
 from dataclasses import dataclass

@@ -10,7 +10,7 @@ import pytest
 
 import sim_core
 from service.cli import main
-from sim_core.methods.nn import guidance as guidance_nn
+from sim_core.methods.nn import guidance as nn_guidance
 from sim_core.methods.nn.model import _digest, load_model, save_model
 from sim_core.sim.case import Case
 from worker.campaign import CampaignDefinition
@@ -82,11 +82,11 @@ def test_saved_model_reloads_to_bit_identical_outputs(trained, tmp_path):
 
 def test_nominal_flight_with_the_small_model_reaches_orbit(trained):
     model = load_model(trained[0])
-    r = guidance_nn.fly_nn(Case(), model, options=guidance_nn.THESIS)
+    r = nn_guidance.fly_nn(Case(), model, options=nn_guidance.THESIS)
     assert r.summary.end_reason == "meco" and r.summary.perigee_altitude_nmi > 0.0
     phases = [e["phase"] for e in r.details["guidance"]]
     assert phases[0] == "net1" and "net2" in phases and phases[-1] == "closing"
-    full = guidance_nn.fly_nn(Case(), model)
+    full = nn_guidance.fly_nn(Case(), model)
     assert full.summary.in_target_box
     assert "retarget" in [e["phase"] for e in full.details["guidance"]]
 
@@ -160,8 +160,8 @@ def test_full_thesis_training_run_flies_the_nominal_within_a_tenth_of_a_percent(
     assert model.nets["net1"].validation_rms[0] < 0.2  # pitch [deg]
     assert model.nets["net1"].validation_rms[1] < 0.2  # time-to-go [s]
     optimum = model.meta["nominal_optimum_weight_lb"]
-    for options in (guidance_nn.THESIS, guidance_nn.NNOptions()):
-        s = guidance_nn.fly_nn(Case(), model, options=options).summary
+    for options in (nn_guidance.THESIS, nn_guidance.NNOptions()):
+        s = nn_guidance.fly_nn(Case(), model, options=options).summary
         assert s.end_reason == "meco"
         assert abs(s.injected_weight_lb - optimum) < 1e-3 * optimum
     assert s.in_target_box

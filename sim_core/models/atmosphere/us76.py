@@ -1,5 +1,8 @@
 """U.S. Standard Atmosphere, 1976 (US76): plain-numpy reference model, -5 km to 1000 km.
 
+Why one module of ~430 lines: a table-heavy reference model (the standard's tables and
+equations as one unit, checked against its Table I).
+
 Source: NOAA/NASA/USAF, "U.S. Standard Atmosphere, 1976", NOAA-S/T 76-1562 (also NASA-TM-X-74335),
 Part 1, sections 1.2 and 1.3 (defining constants and equations, computed quantities).
 References below are to that document: Table 2 (constants), Table 3 (sea-level composition,

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import sim_core
-from sim_core.methods.nn import guidance as guidance_nn
+from sim_core.methods.nn import guidance as nn_guidance
 from sim_core.methods.nn.model import load_model
 from sim_core.sim.case import Case
 
@@ -14,7 +14,7 @@ NOMINAL_OPTIMUM_LB = 50413.8  # README: the nominal optimum at 1 s (stand-in aer
 
 @pytest.fixture(scope="module")
 def model():
-    return load_model(guidance_nn.DEFAULT_MODEL_PATH)
+    return load_model(nn_guidance.DEFAULT_MODEL_PATH)
 
 
 def test_shipped_model_matches_this_sim_core(model):
@@ -27,7 +27,7 @@ def test_shipped_model_matches_this_sim_core(model):
 
 
 def test_nominal_flight_within_a_tenth_of_a_percent_of_the_optimum_and_in_the_box(model):
-    r = guidance_nn.fly_nn(Case(), model)
+    r = nn_guidance.fly_nn(Case(), model)
     s = r.summary
     assert s.end_reason == "meco" and s.in_target_box
     assert abs(s.injected_weight_lb - NOMINAL_OPTIMUM_LB) < 1e-3 * NOMINAL_OPTIMUM_LB
@@ -36,7 +36,7 @@ def test_nominal_flight_within_a_tenth_of_a_percent_of_the_optimum_and_in_the_bo
 
 
 def test_thesis_variant_reaches_orbit_near_the_optimum(model):
-    r = guidance_nn.fly_nn(Case(), model, options=guidance_nn.THESIS, method="nn-thesis")
+    r = nn_guidance.fly_nn(Case(), model, options=nn_guidance.THESIS, method="nn-thesis")
     s = r.summary
     assert r.method == "nn-thesis" and s.end_reason == "meco"
     assert abs(s.perigee_altitude_nmi - 50.0) < 0.5 and abs(s.apogee_altitude_nmi - 100.0) < 0.5
@@ -45,21 +45,21 @@ def test_thesis_variant_reaches_orbit_near_the_optimum(model):
 
 
 def test_tube_distance_small_on_the_nominal_path_and_large_off_it(model):
-    r = guidance_nn.fly_nn(Case(), model)
+    r = nn_guidance.fly_nn(Case(), model)
     distances = [e["domain"] for e in r.details["guidance"] if "domain" in e]
     assert len(distances) > 200 and max(distances) < 0.1  # (training samples start 0-10 s in)
-    f = guidance_nn.features(Case().initial_state())
+    f = nn_guidance.features(Case().initial_state())
     far = f[:4] + np.array([0.0, 400_000.0, 0.0, 0.0])  # 400 kft above any training state
-    assert model.tube.distance(far) > guidance_nn.DOMAIN_LIMIT
+    assert model.tube.distance(far) > nn_guidance.DOMAIN_LIMIT
 
 
 def test_closing_retarget_meets_the_apsides_from_ten_seconds_out(model):
-    r = guidance_nn.fly_nn(Case(), model, options=guidance_nn.THESIS)
+    r = nn_guidance.fly_nn(Case(), model, options=nn_guidance.THESIS)
     h = r.history
     t = np.asarray(h.time_s)
     j = int(np.searchsorted(t, t[-1] - 10.0))
     x = np.r_[h.position_eci_ft[j], h.velocity_eci_fps[j], h.weight_lb[j], t[j]]
-    rt = guidance_nn.retarget(x, np.radians(h.pitch_r_deg[j]), t[-1] - t[j])
+    rt = nn_guidance.retarget(x, np.radians(h.pitch_r_deg[j]), t[-1] - t[j])
     assert rt.ok and rt.iterations >= 1
     assert 5.0 < rt.duration_s < 15.0 and 25_000.0 < rt.v_meco_fps < 26_000.0
     assert 374_000.0 < rt.altitude_ft < 381_000.0
@@ -69,14 +69,14 @@ def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector():
     """A 4-sigma initial state (high, fast, shallow) that leaves the thesis' 1-sigma training
     tube: the thesis' NN drifts off (outside the box), the guard hands it to the
     predictor-corrector, which takes it into the box; the run says when."""
-    model = load_model(guidance_nn.model_path("thesis-1sigma"))
+    model = load_model(nn_guidance.model_path("thesis-1sigma"))
     assert model.meta["sigma_scale"] == 1.0
     case = Case(altitude_gd_ft=175_000.0, velocity_r_fps=6_500.0, flight_path_r_deg=2.5)
-    thesis = guidance_nn.fly_nn(case, model, options=guidance_nn.THESIS)
+    thesis = nn_guidance.fly_nn(case, model, options=nn_guidance.THESIS)
     assert not thesis.summary.in_target_box
-    r = guidance_nn.fly_nn(case, model)
+    r = nn_guidance.fly_nn(case, model)
     g = r.details["guidance"]
     first = next(e for e in g if e.get("phase") == "pc")
-    assert first["domain"] > guidance_nn.DOMAIN_LIMIT and first["time_s"] > 0.0
+    assert first["domain"] > nn_guidance.DOMAIN_LIMIT and first["time_s"] > 0.0
     assert r.summary.end_reason == "meco" and r.summary.in_target_box
-    assert r.details[guidance_nn.HANDOVER_KEY] == first["time_s"]
+    assert r.details[nn_guidance.HANDOVER_KEY] == first["time_s"]
