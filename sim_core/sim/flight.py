@@ -15,7 +15,7 @@ the CasADi functions every method shares:
 `fly(...)` loops chunks (a few calls per trajectory) until the run has ended, locates MECO
 and classifies the end (END_REASONS).
 
-Why one module of ~410 lines: `FlightModel` is one class, the compiled functions every method
+Why one module of ~420 lines: `FlightModel` is one class, the compiled functions every method
 shares; its parts (step, chunk, MECO, outputs, batch) build on each other's graphs.
 """
 
@@ -168,13 +168,19 @@ class FlightModel:
     def dynamics(self) -> Dynamics:
         return Dynamics(self.aero)
 
+    def _sx_symbols(self) -> tuple[Any, Any, Any, Any]:
+        """SX symbols (x, sp, mult, atm_y) of the right-hand side and the outputs."""
+        return (
+            ca.SX.sym("x", N_STATE),
+            ca.SX.sym("sp", self.n_steer),
+            ca.SX.sym("mult", N_MULT),
+            ca.SX.sym("atm_y", profile.N_CHANNELS),
+        )
+
     @cached_property
     def rhs(self) -> ca.Function:
         """SX right-hand side (x, sp, mult, atm_y) with the atmosphere values as an input."""
-        xs = ca.SX.sym("x", N_STATE)
-        sps = ca.SX.sym("sp", self.n_steer)
-        ms = ca.SX.sym("mult", N_MULT)
-        ys = ca.SX.sym("atm_y", profile.N_CHANNELS)
+        xs, sps, ms, ys = self._sx_symbols()
         return ca.Function(
             "rhs_" + self.name,
             [xs, sps, ms, ys],
@@ -183,10 +189,7 @@ class FlightModel:
 
     @cached_property
     def outputs_sx(self) -> ca.Function:
-        xs = ca.SX.sym("x", N_STATE)
-        sps = ca.SX.sym("sp", self.n_steer)
-        ms = ca.SX.sym("mult", N_MULT)
-        ys = ca.SX.sym("atm_y", profile.N_CHANNELS)
+        xs, sps, ms, ys = self._sx_symbols()
         fo = self.dynamics.forces(xs, self.law, sps, ms, ys)
         return ca.Function("outputs_sx_" + self.name, [xs, sps, ms, ys], [_output_vector(fo)])
 
