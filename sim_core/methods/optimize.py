@@ -29,11 +29,11 @@ worse, fig. 5.3) is detected by comparing the weight with the nominal optimum's 
 prediction for this case (the envelope theorem on the nominal's multipliers): a shortfall over
 NON_OPTIMAL_MARGIN_LB runs the other strategies and keeps the best.
 
-Why one module of ~520 lines: the strategies and the refinement (`optimize_case`, `_refine`,
-`_homotopy`) drive `TableProblem` through a closure over its attempts and share its constants
-and the `Optimum` bookkeeping; moving them out of this module makes an import cycle, and the
-clean split (an `optimize/` package: problem, strategies) moves the NLP construction, whose
-compiled-code rework is under way.
+Why one module of ~600 lines: the strategies and the re-flight refinement (`optimize_case`,
+`_homotopy`, `_refine`, `_polish`) drive `TableProblem` through a closure over its attempts
+and share its constants, `Controls` and the `Optimum` bookkeeping; moving them out of this
+module alone makes an import cycle, and the clean split (an `optimize/` package: the NLP, the
+strategies, the re-flight) moves the NLP construction, whose compiled-code rework is under way.
 """
 
 import io
