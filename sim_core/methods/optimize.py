@@ -67,6 +67,9 @@ HOMOTOPY_MAX_SOLVES = 16
 REFINE_ITERATIONS = 4
 # residual outside the eq. 4.9 ranges accepted after refinement (nmi, nmi, ft, deg)
 REFINE_TOLERANCE = np.array([1e-4, 1e-4, 1.0, 1e-4])
+STALL_ITERATIONS = 20  # a run out of iterations accepted if stalled over these (`_stalled`)
+STALL_WEIGHT_LB = 1.0  # ... within this weight
+STALL_INFEASIBILITY = 1e-6  # ... and feasible to this (scaled constraint violation)
 POLISH_ITERATIONS = 6  # Gauss-Newton steps on the check-step flight (`_polish`)
 POLISH_STEP = 1e-4  # its finite-difference step (deg of alpha, hundreds of ft/s)
 # how far inside its range a polished target is aimed (nmi, nmi, ft, deg)
@@ -381,8 +384,11 @@ def optimize_case(
         bounds: tuple[np.ndarray, np.ndarray],
     ) -> tuple[np.ndarray, bool]:
         z, stats, _, wall = prob.solve(solver, z0, pp, bounds)
+        status = str(stats["return_status"])
         ok = bool(stats["success"])
-        a = Attempt(strategy, str(stats["return_status"]), ok, int(stats["iter_count"]), wall)
+        if not ok and _stalled(stats):
+            ok, status = True, status + " (stalled at a kink, feasible: accepted)"
+        a = Attempt(strategy, status, ok, int(stats["iter_count"]), wall)
         attempts.append(a)
         return z, ok
 
@@ -530,6 +536,24 @@ def _refine(
         z = z_new
     assert raw is not None
     return z, raw
+
+
+def _stalled(stats: dict[str, Any]) -> bool:
+    """Whether IPOPT ran out of iterations cycling at a kink rather than failing: over its
+    last STALL_ITERATIONS iterates the weight moved less than STALL_WEIGHT_LB and the last one
+    is feasible. The 10 s NLP has derivative jumps (the 3 g throttle-down and MECO change
+    steps as the controls move); where the optimum sits on one, IPOPT alternates between two
+    iterates whose dual infeasibility straddles the acceptable level (1.28e-2 and 9.85e-3
+    against 1e-2 on thesis campaign seed 1 of 1,000, case 193:
+    tests/data/optimize_kink_seed1_case193_of1000.json), so it never sees the 4 acceptable
+    iterates in a row it needs, though both are feasible and 0.1 lb apart. The end state is
+    still checked against eq. 4.9 (`consider`) and refined at 1 s like any solution."""
+    it = stats.get("iterations") or {}
+    obj, inf_pr = it.get("obj") or [], it.get("inf_pr") or []
+    if stats.get("return_status") != "Maximum_Iterations_Exceeded" or len(obj) < STALL_ITERATIONS:
+        return False
+    last = np.asarray(obj[-STALL_ITERATIONS:]) * W_SCALE_LB
+    return bool(np.ptp(last) <= STALL_WEIGHT_LB and inf_pr[-1] <= STALL_INFEASIBILITY)
 
 
 def _inside(raw: flight.RawFlight) -> bool:
