@@ -106,3 +106,31 @@ def test_refinement_two_cycle_cases_converge_in_the_box(path):
     assert opt.flight.summary.injected_weight_lb == pytest.approx(
         opt.injected_weight_step_lb, abs=10.0
     )
+
+
+KINK_CASE = Path(__file__).parents[2] / "data" / "optimize_kink_seed1_case193_of1000.json"
+
+
+def test_a_solve_cycling_at_a_kink_is_accepted_as_stalled():
+    """Thesis campaign seed 1 of 1,000, case 193 (120,800 ft, 6.1 deg, CL x 0.85): IPOPT
+    alternates between two feasible iterates 0.1 lb apart until its iteration limit; that is a
+    stall at a kink, accepted, and its end state meets eq. 4.9."""
+    case = Case.model_validate_json(KINK_CASE.read_text())
+    prob, nom = optimize.problem(), optimize.nominal_optimum()
+    p = optimize.nlp_parameters(case, nom.bias_1s)
+    z, stats, _, _ = prob.solve("optimize", nom.z, p, prob.bounds())
+    assert stats["return_status"] == "Maximum_Iterations_Exceeded"
+    assert optimize._stalled(stats)
+    _, xf = prob.controls(z, p)
+    g = np.asarray(targets.TARGETS(xf)).ravel() + p[-len(targets.NAMES) :]
+    assert max(optimize.range_residuals(g).values()) <= 1e-4
+    # a run out of iterations that is still moving is not a stall
+    moving = dict(stats, iterations=dict(stats["iterations"], obj=list(range(150))))
+    assert not optimize._stalled(moving)
+
+
+@pytest.mark.slow
+def test_the_kink_case_converges_in_the_box():
+    opt = optimize.optimize_case(Case.model_validate_json(KINK_CASE.read_text()))
+    assert opt.converged, opt.reason
+    assert opt.flight.summary.in_target_box
