@@ -30,7 +30,8 @@ import sqlalchemy as sa
 
 from worker.campaign import make_definition
 from worker.db import Run, make_engine, upgrade_schema
-from worker.engine import Worker, create_campaign
+from worker.loop import Worker
+from worker.prepare import create_campaign
 
 
 def _descendants(root: int) -> list[int]:

@@ -20,7 +20,8 @@ from service.dashboard.plot_cache import PlotCache, plot_version
 from sim_core.models import constants as C
 from worker.campaign import make_definition
 from worker.db import make_engine, upgrade_schema
-from worker.engine import Worker, create_campaign
+from worker.loop import Worker
+from worker.prepare import create_campaign
 
 FAST_SETTINGS = {
     "alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),

@@ -4,8 +4,8 @@ from logging.config import fileConfig
 
 from alembic import context
 
-from worker.config import Settings
 from worker.db import Base, make_engine
+from worker.settings import Settings
 
 config = context.config
 if config.config_file_name is not None and config.attributes.get("configure_logger", True):

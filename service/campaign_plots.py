@@ -40,6 +40,7 @@ from sim_core.models import constants as C
 from sim_core.sim.results import TOL_APSIS_NMI
 from sim_core.uncertainty.dispersions import VARIABLES
 from worker.db import CaseRow, Run
+from worker.states import RunStatus
 from worker.trajectory_log import read_channel
 
 PLOT_NAMES = ("profiles", "weights", "apsides", "dispersions")
@@ -97,7 +98,7 @@ class CampaignData:
     data_dir: Path
 
     def done(self, method: str) -> list[sa.Row]:
-        return [r for r in self.runs if r.method == method and r.status == "done"]
+        return [r for r in self.runs if r.method == method and r.status == RunStatus.DONE]
 
     def color(self, method: str) -> str:
         return METHOD_COLORS[self.methods.index(method) % len(METHOD_COLORS)]
@@ -160,7 +161,7 @@ def _profile(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
 
 
 def _profiles(data: CampaignData) -> Figure:
-    finished = [r for r in data.runs if r.mcap_path and r.status == "done"]
+    finished = [r for r in data.runs if r.mcap_path and r.status == RunStatus.DONE]
     if not finished:
         raise NoPlotData("no finished run with a trajectory log yet")
     fig = Figure(figsize=(8, 2.3 * len(data.methods) + 0.4), layout="constrained")

@@ -27,7 +27,7 @@ def _user_error(msg: str) -> Exception:
 
 
 def _settings(args: argparse.Namespace) -> Any:
-    from worker.config import Settings
+    from worker.settings import Settings, settings_error
 
     try:
         return Settings.from_env(
@@ -36,9 +36,7 @@ def _settings(args: argparse.Namespace) -> Any:
             executor=getattr(args, "executor", None),
         )
     except ValidationError as exc:
-        from worker.campaign import definition_error
-
-        raise _user_error(f"settings: {definition_error(exc)}") from None
+        raise _user_error(f"settings: {settings_error(exc)}") from None
 
 
 def _engine(settings: Any) -> Any:
@@ -202,13 +200,13 @@ def _run_worker(
     once: bool,
     progress: Progress | None,
 ) -> Any:
-    from worker.engine import Worker
     from worker.executors import ExecutorUnavailable
+    from worker.loop import Worker
 
     w = Worker(
         engine,
         settings.data_dir,
-        workers=workers,
+        workers=settings.workers if workers is None else workers,
         lease_s=settings.lease_s,
         poll_s=settings.poll_s,
         executor=settings.executor,
@@ -235,13 +233,15 @@ def cmd_campaign_run(args: argparse.Namespace) -> int:
     """Create a campaign and run it in this process."""
     from service import cli_verdicts
     from worker.campaign import definition_error, make_definition
-    from worker.engine import create_campaign
+    from worker.prepare import create_campaign
 
     methods = args.methods.split(",") if args.methods else None
     reqs = cli_verdicts.read_requirements(args.requirements) if args.requirements else None
+    settings = _settings(args)
     try:
         d = make_definition(
             args.preset,
+            max_cases=settings.max_cases,
             cases=args.cases,
             seed=args.seed,
             methods=methods,
@@ -252,7 +252,6 @@ def cmd_campaign_run(args: argparse.Namespace) -> int:
     except ValidationError as exc:
         raise _user_error(f"campaign definition: {definition_error(exc)}") from None
     max_cases = cli_verdicts._max_cases(args, d.cases) if args.until_decided else 0
-    settings = _settings(args)
     engine = _engine(settings)
     cid = create_campaign(engine, d)
     print(
@@ -288,8 +287,8 @@ def cmd_campaign_resume(args: argparse.Namespace) -> int:
 
 def cmd_campaign_rerun(args: argparse.Namespace) -> int:
     """Re-fly one stored case alone (nothing is stored) and print its summary."""
-    from worker.engine import load_definition
     from worker.methods import RunFailed, run_method
+    from worker.prepare import load_definition
 
     settings = _settings(args)
     engine = _engine(settings)
@@ -325,7 +324,7 @@ def cmd_campaign_rerun(args: argparse.Namespace) -> int:
 def _case_or_error(engine: Any, cid: int, index: int) -> Any:
     import sqlalchemy as sa
 
-    from worker.engine import load_case
+    from worker.prepare import load_case
 
     try:
         return load_case(engine, cid, index)

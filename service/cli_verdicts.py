@@ -169,7 +169,7 @@ def run_adaptive(engine: Any, settings: Any, cid: int, workers: int | None, max_
     """Run, extend and run again until every verdict is decided or max_cases is reached."""
     from service.cli_campaign import Progress, _run_worker
     from worker.adaptive import run_until_decided
-    from worker.engine import ExtendRefused
+    from worker.prepare import ExtendRefused
 
     def run_pending() -> None:
         progress = Progress(engine, cid)
@@ -188,7 +188,7 @@ def run_adaptive(engine: Any, settings: Any, cid: int, workers: int | None, max_
 def cmd_campaign_extend(args: argparse.Namespace) -> int:
     """`ascent campaign extend ID --cases N [--until-decided --max-cases M]`."""
     from service.cli_campaign import _campaign_or_error, _engine, _run_and_report, _settings
-    from worker.engine import ExtendRefused, extend_campaign
+    from worker.prepare import ExtendRefused, extend_campaign
 
     settings = _settings(args)
     engine = _engine(settings)

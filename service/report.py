@@ -17,6 +17,7 @@ from sqlalchemy.engine import Engine
 from service.campaign_plots import PLOT_NAMES, NoPlotData, load_campaign_data, render
 from service.report_verdicts import verdict_sections
 from worker.db import Campaign, Run
+from worker.states import FAILED_RUN_STATUSES
 from worker.stats import THESIS_FIGURES, MethodStats, method_stats
 
 _PLOT_TITLES = {
@@ -85,7 +86,7 @@ def build_report(engine: Engine, campaign_id: int, data_dir: Path, out_dir: Path
         except NoPlotData as exc:
             body = f"<p>{html.escape(str(exc))}</p>"
         sections += f"<h2>{title}</h2>{body}\n"
-    failed = [r for r in runs if r.status in ("failed", "timeout")]
+    failed = [r for r in runs if r.status in FAILED_RUN_STATUSES]
     fail_rows = "".join(
         f"<tr><td>{r.case_index}</td><td>{_fmt(r.method)}</td><td>{_fmt(r.status)}</td>"
         f"<td>{_fmt(r.failure_reason or '')}</td></tr>"

@@ -24,8 +24,9 @@ from sqlalchemy.engine import Engine
 
 from service.campaign_plots import DPI, METHOD_COLORS, STYLE, NoPlotData
 from worker.convergence import QUANTITIES, convergence
-from worker.db import TERMINAL_RUN_STATUSES, Campaign, Run
+from worker.db import Campaign, Run
 from worker.sensitivity import OUTCOMES, SensitivityOut, campaign_sensitivity
+from worker.states import TERMINAL_RUN_STATUSES
 from worker.verdicts import load_runs
 
 VERDICT_PLOT_NAMES = ("sensitivity", "convergence")

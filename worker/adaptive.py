@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from sqlalchemy.engine import Engine
 
-from worker.engine import extend_campaign
+from worker.prepare import extend_campaign
 from worker.verdicts import VerdictsOut, campaign_verdicts, pending_verdicts
 
 MIN_BATCH = 1

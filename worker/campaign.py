@@ -1,7 +1,9 @@
 """A campaign definition: what to fly (cases, seed, dispersions) and with which methods.
 
-The same model is the body of the future REST submit route, so it forbids unknown fields and
+The same model is the body of the REST submit route, so it forbids unknown fields and
 non-finite numbers; a bad definition is refused with the field named (`definition_error`).
+The case limit (ASCENT_MAX_CASES) is a rule of new campaigns, not of stored ones: it is checked
+when a definition is made (`make_definition`, for the CLI and the API alike).
 """
 
 from typing import Literal
@@ -14,12 +16,13 @@ from pydantic import (
     ValidationInfo,
     field_validator,
 )
+from pydantic_core import PydanticCustomError
 
 import worker.faults  # noqa: F401  (registers the test-only methods when enabled)
 from sim_core.uncertainty.dispersions import Dispersions
-from worker.config import Settings
 from worker.methods import METHODS, MethodSettings
 from worker.requirements import Requirement, default_requirements
+from worker.settings import Settings
 
 THESIS_CASES = 500  # thesis 5.1: 500 dispersed cases
 STRESS_SIGMA = 4.0
@@ -37,7 +40,12 @@ class CampaignDefinition(BaseModel):
 
     name: str = Field("", max_length=200, pattern=r"^[^\x00-\x1f\x7f]*$")  # no control chars
     kind: Literal["dispersion", "survey"] = "dispersion"
-    cases: int = Field(THESIS_CASES, ge=1, description="number of cases (<= ASCENT_MAX_CASES)")
+    cases: int = Field(
+        THESIS_CASES,
+        ge=1,
+        validate_default=True,
+        description="number of cases (<= ASCENT_MAX_CASES)",
+    )
     seed: int = Field(0, ge=0, lt=2**63)
     methods: list[str] = Field(default_factory=lambda: ["optimize", "openloop"], min_length=1)
     dispersions: Dispersions = Field(default_factory=Dispersions)
@@ -53,10 +61,16 @@ class CampaignDefinition(BaseModel):
 
     @field_validator("cases")
     @classmethod
-    def _case_limit(cls, v: int) -> int:
-        limit = Settings.from_env().max_cases
-        if v > limit:
-            raise ValueError(f"at most {limit} cases (ASCENT_MAX_CASES)")
+    def _case_limit(cls, v: int, info: ValidationInfo) -> int:
+        """`cases` <= the `max_cases` of the validation context (make_definition's), if any;
+        a survey's `cases` is ignored."""
+        limit = (info.context or {}).get("max_cases")
+        if limit is not None and v > limit and info.data.get("kind") == "dispersion":
+            raise PydanticCustomError(
+                "less_than_equal",
+                "at most {limit} cases per campaign (ASCENT_MAX_CASES)",
+                {"limit": limit},
+            )
         return v
 
     @field_validator("methods")
@@ -114,8 +128,12 @@ def definition_error(exc: ValidationError) -> str:
     return f"field {field}: {first['msg']}"
 
 
-def make_definition(preset: str | None = None, **fields: object) -> CampaignDefinition:
-    """A definition from a preset (or the defaults) with `fields` (None ignored) over it."""
+def make_definition(
+    preset: str | None = None, *, max_cases: int | None = None, **fields: object
+) -> CampaignDefinition:
+    """A new campaign's definition: a preset (or the defaults) with `fields` (None ignored)
+    over it, at most `max_cases` cases (default: the settings' ASCENT_MAX_CASES)."""
     base: dict[str, object] = dict(PRESETS[preset]) if preset else {}
     base.update({k: v for k, v in fields.items() if v is not None})
-    return CampaignDefinition.model_validate(base)
+    limit = Settings().max_cases if max_cases is None else max_cases
+    return CampaignDefinition.model_validate(base, context={"max_cases": limit})

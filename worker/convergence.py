@@ -14,6 +14,7 @@ import numpy as np
 from pydantic import BaseModel
 from scipy.stats import bootstrap
 
+from worker.states import FINISHED_RUN_STATUSES, RunStatus
 from worker.verdicts import RunRecord
 
 POINTS = 40
@@ -78,7 +79,7 @@ def convergence(runs: list[RunRecord], methods: list[str]) -> list[ConvergenceSe
     out = []
     for m in methods:
         fin = sorted(
-            (r for r in runs if r.method == m and r.status in ("done", "failed", "timeout")),
+            (r for r in runs if r.method == m and r.status in FINISHED_RUN_STATUSES),
             key=lambda r: r.case_index,
         )
         seen = np.arange(1, len(fin) + 1)
@@ -104,7 +105,7 @@ def convergence(runs: list[RunRecord], methods: list[str]) -> list[ConvergenceSe
             )
             if s is not None:
                 out.append(s)
-        ok = np.array([float(r.status == "done") for r in fin])
+        ok = np.array([float(r.status == RunStatus.DONE) for r in fin])
         s = running(ok, seen, m, "success_rate")
         if s is not None:
             out.append(s)

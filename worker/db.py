@@ -12,7 +12,7 @@ Taking the write lock at BEGIN means a transaction never has to upgrade a read l
 write lock, the case where SQLite returns "database is locked" at once instead of waiting.
 """
 
-import enum
+import math
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -23,32 +23,11 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
 from sim_core.uncertainty.dispersions import DESCRIPTORS, VARIABLES
+from worker.states import CampaignStatus, RunStatus
 
 SQLITE_BUSY_TIMEOUT_MS = 60_000
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
-
-class CampaignStatus(enum.StrEnum):
-    QUEUED = "queued"
-    RUNNING = "running"
-    DONE = "done"
-    FAILED = "failed"
-    CANCELLED = "cancelled"
-
-
-class RunStatus(enum.StrEnum):
-    """queued -> running -> done | failed | timeout (| cancelled); running -> queued on a
-    lost worker or a retried error (the attempt counter is kept: it is the fencing token)."""
-
-    QUEUED = "queued"
-    RUNNING = "running"
-    DONE = "done"
-    FAILED = "failed"
-    TIMEOUT = "timeout"
-    CANCELLED = "cancelled"
-
-
-TERMINAL_RUN_STATUSES = (RunStatus.DONE, RunStatus.FAILED, RunStatus.TIMEOUT, RunStatus.CANCELLED)
 
 # the draws stored as typed columns (units in names); all draws also go to cases.draws (JSON)
 DRAW_COLUMNS = VARIABLES + DESCRIPTORS
@@ -65,6 +44,13 @@ SUMMARY_COLUMNS = (
     "velocity_i_fps",
     "in_target_box",
 )
+
+
+def finite_or_none(v: Any) -> Any:
+    """A value to store in a column: a non-finite float becomes None (NULL)."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
 
 
 def utcnow() -> datetime:

@@ -1,17 +1,17 @@
 """Where a worker's runs execute: the local process pool or a Dask cluster, behind one interface.
 
 `make_executor(spec, workers)` gives a `LocalExecutor` for `local` and a `DaskExecutor` for
-`dask://HOST:PORT`. Both run the same task function (`worker.engine.execute_run`) and return
+`dask://HOST:PORT`. Both run the same task function (`worker.task.execute_run`) and return
 `concurrent.futures` futures whose results (summary, details, MCAP bytes) come back to the
 worker's main process, which alone writes the database and the data directory.
 
-How each loses a process, as `failure_kind(exc)` tells the engine:
+How each loses a process, as `failure_kind(exc)` tells the worker loop (worker.loop):
 
 * local: a dead child breaks the whole pool (`BrokenProcessPool` on every future in flight:
   `BROKEN`); the pool has no per-task cancel, so a timeout kills every child (`restart`).
   A child killed while writing its result leaves CPython's pool stuck reading the partial
   message (its futures never finish): `stalled()` reports a dead child the pool has not
-  noticed within `STALL_S`, and the engine restarts the pool as for a break.
+  noticed within `STALL_S`, and the worker restarts the pool as for a break.
 * Dask: a dead Dask worker's tasks are rescheduled by the scheduler itself, invisibly to us,
   until a task has been on `distributed.scheduler.allowed-failures` dead workers (default 3):
   then its future raises `KilledWorker` (`LOST`: counted as one death of that run only). A
@@ -19,7 +19,7 @@ How each loses a process, as `failure_kind(exc)` tells the engine:
   nanny: a Python thread cannot be interrupted). Timeouts count from the submit, so the
   scheduler should not queue a task behind another on a busy worker: run it with
   `distributed.scheduler.worker-saturation: 1.0` (docker-compose.yml does). Exceptions
-  raised by a method are not retried by Dask (`retries=0`): the engine's queue counts them
+  raised by a method are not retried by Dask (`retries=0`): the queue counts them
   against `max_attempts` exactly as for the local pool, with the reason stored.
 """
 
@@ -38,54 +38,23 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Literal, Protocol
 
+from worker.settings import DASK_SCHEME, parse_executor
+from worker.task import warm_up
+
 FailureKind = Literal["broken", "lost"] | None
 BROKEN: FailureKind = "broken"  # every run in flight is lost; the executor was restarted
 LOST: FailureKind = "lost"  # this run's process died (more often than the executor retries)
-DASK_SCHEME = "dask://"
 CONNECT_TIMEOUT_S = 10.0  # to the Dask scheduler
 SLOTS_REFRESH_S = 2.0  # how often the cluster's size is asked for
 STALL_S = 2.0  # a dead pool process the pool has not noticed by then: the pool is stuck
-
-
-class ExecutorSpecError(ValueError):
-    """An executor setting that is neither `local` nor `dask://HOST:PORT`."""
 
 
 class ExecutorUnavailable(RuntimeError):
     """The executor could not be reached (no Dask scheduler at the address)."""
 
 
-def parse_executor(spec: str) -> str:
-    """Validate an executor spec; returns it ("local" or "dask://HOST:PORT")."""
-    if spec == "local":
-        return spec
-    if spec.startswith(DASK_SCHEME):
-        host, _, port = spec[len(DASK_SCHEME) :].rpartition(":")
-        if host and port.isdigit() and 0 < int(port) < 65536:
-            return spec
-    raise ExecutorSpecError(f"{spec!r}: expected 'local' or 'dask://HOST:PORT'")
-
-
-def warm_up() -> None:
-    """One short task end to end (imports, the compiled time loop, the MCAP encoder), so that
-    a process's first real run is not slowed by loading (an optimization only: errors are left
-    to the real runs to report). Called in the fork server and on each Dask worker."""
-    if os.environ.get("ASCENT_NO_WARMUP") == "1":
-        return
-    from sim_core.models import constants as C
-    from sim_core.sim.case import Case
-    from worker.engine import execute_run
-
-    settings = {
-        "alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),
-        "meco_velocity_fps": C.MECO_VELOCITY_NOMINAL_FPS,
-    }
-    with contextlib.suppress(Exception):
-        execute_run("openloop", Case().model_dump(mode="json"), settings, {})
-
-
 class Executor(Protocol):
-    """What the engine needs of an executor."""
+    """What the worker loop needs of an executor."""
 
     name: str
     cancel_kills_all: bool  # a timeout's cancel also stops every other run in flight

@@ -27,7 +27,9 @@ from sim_core.models import constants as C
 from sim_core.uncertainty.dispersions import Dispersions, Distribution
 from worker.campaign import CampaignDefinition
 from worker.db import Run, make_engine, upgrade_schema
-from worker.engine import Worker, create_campaign
+from worker.loop import Worker
+from worker.prepare import create_campaign
+from worker.states import RunStatus
 from worker.trajectory_log import read_channel
 
 STATE_FIELDS = (
@@ -141,7 +143,7 @@ def optimize_training_cases(
     engine.dispose()
     trajs, nominal_traj, failures = [], None, []
     for r in rows:
-        if r.status != "done":
+        if r.status != RunStatus.DONE:
             failures.append(f"case {r.case_index}: {r.status} {r.failure_reason or ''}".strip())
             continue
         tr = trajectory_from_mcap(work_dir / r.mcap_path)

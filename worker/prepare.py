@@ -15,7 +15,6 @@ outside its field's range) fails the campaign with the reason in `status_reason`
 
 import hashlib
 import json
-import math
 from dataclasses import dataclass
 from datetime import timedelta
 from typing import Any
@@ -24,16 +23,18 @@ import sqlalchemy as sa
 from pydantic import ValidationError
 from sqlalchemy.engine import Engine
 
+from sim_core.sim.case import Case
 from sim_core.uncertainty.dispersions import (
     SURVEY_LEVELS_SIGMA,
     SampledCase,
     sample_case,
     survey_cases,
 )
+from worker import queue
 from worker.campaign import CampaignDefinition, definition_error
-from worker.db import DRAW_COLUMNS, Campaign, CampaignStatus, CaseRow, Run, RunStatus, utcnow
+from worker.db import DRAW_COLUMNS, Campaign, CaseRow, Run, finite_or_none, utcnow
 from worker.faults import fault_point
-from worker.queue import ACTIVE_CAMPAIGNS
+from worker.states import ACTIVE_CAMPAIGNS, CampaignStatus, RunStatus
 
 CHUNK_CASES = 200  # cases sampled and inserted per transaction
 
@@ -160,17 +161,11 @@ def resolve_settings(d: CampaignDefinition) -> CampaignDefinition:
     return d.model_copy(update={"settings": settings})
 
 
-def _finite_or_none(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
-
-
 def _case_row(cid: int, sc: SampledCase) -> dict[str, Any]:
     draws = {k: float(v) for k, v in sc.draws.items()}
     row: dict[str, Any] = {"campaign_id": cid, "case_index": sc.index}
-    row.update({k: _finite_or_none(draws.get(k)) for k in DRAW_COLUMNS})
-    row["draws"] = {k: _finite_or_none(v) for k, v in draws.items()}
+    row.update({k: finite_or_none(draws.get(k)) for k in DRAW_COLUMNS})
+    row["draws"] = {k: finite_or_none(v) for k, v in draws.items()}
     row["case"] = sc.case.model_dump(mode="json")
     return row
 
@@ -190,12 +185,12 @@ def unprepared_campaigns(engine: Engine, campaign_id: int | None = None) -> list
 
 def _fail(engine: Engine, cid: int, reason: str) -> None:
     with engine.begin() as conn:
-        conn.execute(
-            sa.update(Campaign)
-            .where(Campaign.id == cid, Campaign.status.in_(ACTIVE_CAMPAIGNS))
-            .values(
-                status=CampaignStatus.FAILED.value, status_reason=reason[:4000], updated_at=utcnow()
-            )
+        queue.move_campaigns(
+            conn,
+            ACTIVE_CAMPAIGNS,
+            CampaignStatus.FAILED,
+            Campaign.id == cid,
+            status_reason=reason[: queue.REASON_CHARS],
         )
 
 
@@ -317,30 +312,29 @@ def extend_campaign(
             )
         if d.dispersions.sampling == "lhs":
             raise ExtendRefused("cases", LHS_EXTEND_REFUSED.format(id=campaign_id))
-        if row.status in (CampaignStatus.CANCELLED.value, CampaignStatus.FAILED.value):
+        if row.status in (CampaignStatus.CANCELLED, CampaignStatus.FAILED):
             raise ExtendRefused("cases", f"campaign {campaign_id} is {row.status}")
         n, total = int(row.n_cases), int(row.n_cases) + more_cases
-        if total > max_cases:
-            raise ExtendRefused(
-                "cases",
-                f"{n} + {more_cases} cases: at most {max_cases} per campaign (ASCENT_MAX_CASES)",
+        try:  # the case limit of a new campaign that large (worker.campaign)
+            new = CampaignDefinition.model_validate(
+                d.model_dump(mode="json") | {"cases": total}, context={"max_cases": max_cases}
             )
-        new = d.model_copy(update={"cases": total})
-        status = (
-            CampaignStatus.RUNNING.value
-            if row.status == CampaignStatus.RUNNING.value
-            else CampaignStatus.QUEUED.value
-        )
+        except ValidationError as exc:
+            raise ExtendRefused(
+                "cases", f"{n} + {more_cases} cases: {definition_error(exc)}"
+            ) from None
         conn.execute(
             sa.update(Campaign)
             .where(Campaign.id == campaign_id)
             .values(
                 n_cases=total,
                 definition=new.model_dump(mode="json"),
-                status=status,
                 prepared_at=None,
                 updated_at=utcnow(),
             )
+        )  # queued or running stays so; done has new cases to sample:
+        queue.move_campaigns(
+            conn, [CampaignStatus.DONE], CampaignStatus.QUEUED, Campaign.id == campaign_id
         )
     if sample:
         while prepare_step(engine, campaign_id) is not None:
@@ -357,6 +351,11 @@ def load_definition(engine: Engine, campaign_id: int) -> CampaignDefinition:
     if raw is None:
         raise LookupError(f"no campaign {campaign_id}")
     return CampaignDefinition.model_validate(raw)
+
+
+def load_case(engine: Engine, campaign_id: int, case_index: int) -> Case:
+    """A stored case (NoResultFound: no such case)."""
+    return Case.model_validate(queue.case_json(engine, campaign_id, case_index))
 
 
 def check_first_case(d: CampaignDefinition) -> None:

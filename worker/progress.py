@@ -7,7 +7,8 @@ Shared by `ascent campaign run` (progress lines on stderr) and the API (`GET
 import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
-from worker.db import TERMINAL_RUN_STATUSES, Run
+from worker.db import Run
+from worker.states import TERMINAL_RUN_STATUSES
 
 FINISHED_STATUSES = frozenset(s.value for s in TERMINAL_RUN_STATUSES)
 

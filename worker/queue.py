@@ -1,11 +1,13 @@
-"""Every claim, lease and finish statement of the run queue, in one place (procrastinate-style).
+"""Every claim, lease and finish statement of the run queue, in one place (procrastinate-style):
+the moves of worker.states written to the database.
 
-The database is the source of truth. A run moves queued -> running (a claim: attempt + 1, a
-lease owner and expiry) -> done | failed | timeout, or back to queued when its worker was lost
-or it raised an unexpected error with attempts left. The attempt number is the fencing token:
-a result counts only if the row is still `running` at the same attempt and owner
-(`UPDATE ... WHERE id = ? AND attempt = ? AND lease_owner = ? AND status = 'running'`), so a
-worker that was paused past its lease and resumed cannot overwrite the run's new attempt.
+The database is the source of truth. A claim moves a run queued -> running (attempt + 1, a
+lease owner and expiry); every move out of running goes through `_leave_running`, which
+clears the lease and counts only if the row is still `running` at the same attempt (and
+owner): the attempt number is the fencing token (`UPDATE ... WHERE id = ? AND attempt = ? AND
+lease_owner = ? AND status = 'running'`), so a worker that was paused past its lease and
+resumed cannot overwrite the run's new attempt. Failed attempts move as the failure policy
+(`worker.states.after_failure`) says.
 
 Claims run in one `BEGIN IMMEDIATE` transaction on SQLite (see worker.db) and with
 `FOR UPDATE SKIP LOCKED` on PostgreSQL; each claimed row is re-checked by its UPDATE's
@@ -15,6 +17,7 @@ rowcount, so two workers never hold one run.
 import os
 import socket
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any
@@ -22,18 +25,21 @@ from typing import Any
 import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
-from worker.db import (
+from worker.db import Campaign, CaseRow, Run, utcnow
+from worker.states import (
+    ACTIVE_CAMPAIGNS,
+    CAMPAIGN_MOVES,
+    PENDING_RUN_STATUSES,
+    RUN_MOVES,
     TERMINAL_RUN_STATUSES,
-    Campaign,
     CampaignStatus,
-    CaseRow,
-    Run,
     RunStatus,
-    utcnow,
+    after_failure,
+    check_move,
 )
 
 _HOST = socket.gethostname()
-ACTIVE_CAMPAIGNS = (CampaignStatus.QUEUED.value, CampaignStatus.RUNNING.value)
+REASON_CHARS = 4000  # a stored failure reason is cut to this length
 
 
 def new_owner() -> str:
@@ -100,7 +106,7 @@ def claim_runs(
             )
             .join(Campaign, Campaign.id == Run.campaign_id)
             .where(
-                Run.status == RunStatus.QUEUED.value,
+                Run.status == RunStatus.QUEUED,
                 Campaign.status.in_(ACTIVE_CAMPAIGNS),
                 Campaign.prepared_at.is_not(None),
             )  # every case sampled (worker.prepare)
@@ -112,14 +118,13 @@ def claim_runs(
             q = q.where(Run.campaign_id == campaign_id)
         rows = conn.execute(q).all()
         now = utcnow()
+        check_move(RUN_MOVES, [RunStatus.QUEUED], RunStatus.RUNNING)
         for r in rows:
             res = conn.execute(
                 sa.update(Run)
-                .where(
-                    Run.id == r.id, Run.status == RunStatus.QUEUED.value, Run.attempt == r.attempt
-                )
+                .where(Run.id == r.id, Run.status == RunStatus.QUEUED, Run.attempt == r.attempt)
                 .values(
-                    status=RunStatus.RUNNING.value,
+                    status=RunStatus.RUNNING,
                     attempt=r.attempt + 1,
                     lease_owner=owner,
                     lease_expires_at=_lease_until(lease_s),
@@ -141,10 +146,11 @@ def claim_runs(
                 )
         started = {c.campaign_id for c in claims}
         if started:
-            conn.execute(
-                sa.update(Campaign)
-                .where(Campaign.id.in_(started), Campaign.status == CampaignStatus.QUEUED.value)
-                .values(status=CampaignStatus.RUNNING.value, updated_at=now)
+            move_campaigns(
+                conn,
+                [CampaignStatus.QUEUED],
+                CampaignStatus.RUNNING,
+                Campaign.id.in_(started),
             )
     return claims
 
@@ -171,27 +177,38 @@ def _current(c: Claim, owner: str) -> tuple[Any, ...]:
         Run.id == c.run_id,
         Run.attempt == c.attempt,
         Run.lease_owner == owner,
-        Run.status == RunStatus.RUNNING.value,
+        Run.status == RunStatus.RUNNING,
     )
+
+
+def _leave_running(
+    conn: sa.Connection, where: tuple[Any, ...], to: RunStatus, **values: Any
+) -> bool:
+    """The one move out of `running` (worker.states.RUN_MOVES): to `to` with `values`, the
+    lease cleared, if the row is still the running attempt `where` names; False if stale."""
+    check_move(RUN_MOVES, [RunStatus.RUNNING], to)
+    if "failure_reason" in values and values["failure_reason"] is not None:
+        values["failure_reason"] = values["failure_reason"][:REASON_CHARS]
+    res = conn.execute(
+        sa.update(Run)
+        .where(*where, Run.status == RunStatus.RUNNING)
+        .values(status=to, lease_owner=None, lease_expires_at=None, **values)
+    )
+    return res.rowcount == 1
 
 
 def finish_done(engine: Engine, c: Claim, owner: str, values: dict[str, Any]) -> bool:
     """Record a result (summary columns, wall_time_s, mcap_path, details) if `c` is still the
     current attempt; False: the result is stale and was refused."""
     with engine.begin() as conn:
-        res = conn.execute(
-            sa.update(Run)
-            .where(*_current(c, owner))
-            .values(
-                status=RunStatus.DONE.value,
-                finished_at=utcnow(),
-                lease_owner=None,
-                lease_expires_at=None,
-                failure_reason=None,
-                **values,
-            )
+        return _leave_running(
+            conn,
+            _current(c, owner),
+            RunStatus.DONE,
+            finished_at=utcnow(),
+            failure_reason=None,
+            **values,
         )
-        return res.rowcount == 1
 
 
 def finish_failed(
@@ -204,65 +221,40 @@ def finish_failed(
 ) -> bool:
     """A final failure (failed or timeout) with its reason; False if `c` is stale."""
     with engine.begin() as conn:
-        res = conn.execute(
-            sa.update(Run)
-            .where(*_current(c, owner))
-            .values(
-                status=status.value,
-                finished_at=utcnow(),
-                lease_owner=None,
-                lease_expires_at=None,
-                failure_reason=reason[:4000],
-                wall_time_s=wall_time_s,
-            )
+        return _leave_running(
+            conn,
+            _current(c, owner),
+            status,
+            finished_at=utcnow(),
+            failure_reason=reason,
+            wall_time_s=wall_time_s,
         )
-        return res.rowcount == 1
 
 
 def retry_or_fail(
     engine: Engine, c: Claim, owner: str, reason: str, max_attempts: int, died: bool
-) -> str | None:
-    """Back to the queue, or failed once the attempts are used up.
-
-    `died`: the process running it died (counted in `deaths`; failed after `max_attempts`
-    deaths with "worker died N times"); else an unexpected error (failed after
-    `max_attempts` attempts). Returns the new status, None if `c` was stale.
-    """
-    deaths = c.deaths + 1 if died else c.deaths
-    errors = c.errors if died else c.errors + 1
-    if died:
-        final = deaths >= max_attempts
-        reason = f"worker died {deaths} times (last: {reason})"
-    else:
-        final = errors >= max_attempts
-        reason = f"{reason} (error on attempt {c.attempt}; {errors} of {max_attempts} allowed)"
-    status = RunStatus.FAILED if final else RunStatus.QUEUED
+) -> RunStatus | None:
+    """Back to the queue, or failed once the attempts are used up (worker.states.after_failure;
+    `died`: the process running it died, else it raised). Returns the new status, None if `c`
+    was stale."""
+    out = after_failure(c.deaths, c.errors, c.attempt, max_attempts, died, reason)
     with engine.begin() as conn:
-        res = conn.execute(
-            sa.update(Run)
-            .where(*_current(c, owner))
-            .values(
-                status=status.value,
-                deaths=deaths,
-                errors=errors,
-                lease_owner=None,
-                lease_expires_at=None,
-                failure_reason=reason[:4000],
-                finished_at=utcnow() if final else None,
-            )
+        moved = _leave_running(
+            conn,
+            _current(c, owner),
+            out.status,
+            deaths=out.deaths,
+            errors=out.errors,
+            failure_reason=out.reason,
+            finished_at=utcnow() if out.status == RunStatus.FAILED else None,
         )
-        return status.value if res.rowcount == 1 else None
+    return out.status if moved else None
 
 
 def release(engine: Engine, c: Claim, owner: str) -> bool:
     """Give a run back to the queue uncharged (this worker stops, or killed it as a bystander)."""
     with engine.begin() as conn:
-        res = conn.execute(
-            sa.update(Run)
-            .where(*_current(c, owner))
-            .values(status=RunStatus.QUEUED.value, lease_owner=None, lease_expires_at=None)
-        )
-        return res.rowcount == 1
+        return _leave_running(conn, _current(c, owner), RunStatus.QUEUED)
 
 
 def requeue_lost(engine: Engine) -> int:
@@ -276,37 +268,31 @@ def requeue_lost(engine: Engine) -> int:
                 Run.id,
                 Run.attempt,
                 Run.deaths,
+                Run.errors,
                 Run.lease_owner,
                 Run.lease_expires_at,
                 Campaign.definition,
             )
             .join(Campaign, Campaign.id == Run.campaign_id)
-            .where(Run.status == RunStatus.RUNNING.value)
+            .where(Run.status == RunStatus.RUNNING)
         ).all()
         for r in rows:
             expired = r.lease_expires_at is None or r.lease_expires_at < now
             if not (expired or owner_is_dead(r.lease_owner)):
                 continue
             max_attempts = int((r.definition or {}).get("max_attempts", 3))
-            deaths = r.deaths + 1
-            final = deaths >= max_attempts
             why = "lease expired" if expired else "worker process gone"
-            res = conn.execute(
-                sa.update(Run)
-                .where(
-                    Run.id == r.id, Run.attempt == r.attempt, Run.status == RunStatus.RUNNING.value
-                )
-                .values(
-                    status=(RunStatus.FAILED if final else RunStatus.QUEUED).value,
-                    deaths=deaths,
-                    lease_owner=None,
-                    lease_expires_at=None,
-                    failure_reason=f"worker died {deaths} times (last: {why}, "
-                    f"owner {r.lease_owner})",
-                    finished_at=now if final else None,
-                )
+            out = after_failure(
+                r.deaths, r.errors, r.attempt, max_attempts, True, f"{why}, owner {r.lease_owner}"
             )
-            n += res.rowcount
+            n += _leave_running(
+                conn,
+                (Run.id == r.id, Run.attempt == r.attempt),
+                out.status,
+                deaths=out.deaths,
+                failure_reason=out.reason,
+                finished_at=now if out.status == RunStatus.FAILED else None,
+            )
         _cancel_requeued(conn)
     return n
 
@@ -314,11 +300,12 @@ def requeue_lost(engine: Engine) -> int:
 def _cancel_requeued(conn: sa.Connection) -> None:
     """Runs of a cancelled campaign that went back to the queue (a lost worker, a released
     claim, a retried error) are cancelled too, not left queued forever."""
-    cancelled = sa.select(Campaign.id).where(Campaign.status == CampaignStatus.CANCELLED.value)
+    check_move(RUN_MOVES, [RunStatus.QUEUED], RunStatus.CANCELLED)
+    cancelled = sa.select(Campaign.id).where(Campaign.status == CampaignStatus.CANCELLED)
     conn.execute(
         sa.update(Run)
-        .where(Run.status == RunStatus.QUEUED.value, Run.campaign_id.in_(cancelled))
-        .values(status=RunStatus.CANCELLED.value, finished_at=utcnow())
+        .where(Run.status == RunStatus.QUEUED, Run.campaign_id.in_(cancelled))
+        .values(status=RunStatus.CANCELLED, finished_at=utcnow())
     )
 
 
@@ -330,7 +317,7 @@ def pending_count(engine: Engine, campaign_id: int | None = None) -> int:
             .select_from(Run)
             .join(Campaign, Campaign.id == Run.campaign_id)
             .where(
-                Run.status.in_((RunStatus.QUEUED.value, RunStatus.RUNNING.value)),
+                Run.status.in_(PENDING_RUN_STATUSES),
                 Campaign.status.in_(ACTIVE_CAMPAIGNS),
             )
         )
@@ -345,7 +332,7 @@ def work_waiting(engine: Engine) -> bool:
     queued_run = (
         sa.select(Run.id)
         .join(Campaign, Campaign.id == Run.campaign_id)
-        .where(Run.status == RunStatus.QUEUED.value, Campaign.status.in_(ACTIVE_CAMPAIGNS))
+        .where(Run.status == RunStatus.QUEUED, Campaign.status.in_(ACTIVE_CAMPAIGNS))
         .limit(1)
     )
     unprepared = (
@@ -375,15 +362,11 @@ def complete_campaigns(engine: Engine, campaign_ids: set[int] | None = None) -> 
                 .select_from(Run)
                 .where(
                     Run.campaign_id == cid,
-                    Run.status.not_in([s.value for s in TERMINAL_RUN_STATUSES]),
+                    Run.status.not_in(TERMINAL_RUN_STATUSES),
                 )
             ).scalar_one()
             if open_runs == 0:
-                conn.execute(
-                    sa.update(Campaign)
-                    .where(Campaign.id == cid)
-                    .values(status=CampaignStatus.DONE.value, updated_at=utcnow())
-                )
+                move_campaigns(conn, ACTIVE_CAMPAIGNS, CampaignStatus.DONE, Campaign.id == cid)
                 finished.append(cid)
     return finished
 
@@ -391,13 +374,11 @@ def complete_campaigns(engine: Engine, campaign_ids: set[int] | None = None) -> 
 def requeue_campaign(engine: Engine, campaign_id: int) -> None:
     """Make a campaign active again (resume): status running, done campaigns untouched."""
     with engine.begin() as conn:
-        conn.execute(
-            sa.update(Campaign)
-            .where(
-                Campaign.id == campaign_id,
-                Campaign.status.in_((CampaignStatus.QUEUED.value, CampaignStatus.FAILED.value)),
-            )
-            .values(status=CampaignStatus.RUNNING.value, updated_at=utcnow())
+        move_campaigns(
+            conn,
+            [CampaignStatus.QUEUED, CampaignStatus.FAILED],
+            CampaignStatus.RUNNING,
+            Campaign.id == campaign_id,
         )
 
 
@@ -412,17 +393,46 @@ def case_json(engine: Engine, campaign_id: int, case_index: int) -> dict[str, An
         )
 
 
+def mcap_paths(engine: Engine, campaign_id: int) -> set[str]:
+    """The MCAP files a campaign's run rows point at (relative to the data directory)."""
+    with engine.begin() as conn:
+        return {
+            p
+            for (p,) in conn.execute(
+                sa.select(Run.mcap_path).where(
+                    Run.campaign_id == campaign_id, Run.mcap_path.is_not(None)
+                )
+            )
+        }
+
+
 def cancel_campaign(engine: Engine, campaign_id: int) -> bool:
     """Cancel an active campaign: status cancelled, its queued runs cancelled (never claimed
     again). Runs already flying finish and are recorded; the campaign stays cancelled
     (`complete_campaigns` and claims only touch active campaigns). False if not active."""
     with engine.begin() as conn:
-        res = conn.execute(
-            sa.update(Campaign)
-            .where(Campaign.id == campaign_id, Campaign.status.in_(ACTIVE_CAMPAIGNS))
-            .values(status=CampaignStatus.CANCELLED.value, updated_at=utcnow())
+        moved = move_campaigns(
+            conn, ACTIVE_CAMPAIGNS, CampaignStatus.CANCELLED, Campaign.id == campaign_id
         )
-        if res.rowcount != 1:
+        if moved != 1:
             return False
         _cancel_requeued(conn)
     return True
+
+
+def move_campaigns(
+    conn: sa.Connection,
+    sources: Sequence[CampaignStatus],
+    to: CampaignStatus,
+    where: Any,
+    **values: Any,
+) -> int:
+    """Move the campaigns `where` selects that are in one of `sources` to `to`
+    (worker.states.CAMPAIGN_MOVES) with `values`; returns how many moved."""
+    check_move(CAMPAIGN_MOVES, sources, to)
+    res = conn.execute(
+        sa.update(Campaign)
+        .where(where, Campaign.status.in_(sources))
+        .values(status=to, updated_at=utcnow(), **values)
+    )
+    return int(res.rowcount)

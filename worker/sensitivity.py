@@ -46,6 +46,7 @@ from sqlalchemy.engine import Engine
 from sim_core.uncertainty.dispersions import VARIABLES
 from worker.db import CaseRow
 from worker.prepare import load_definition
+from worker.states import FAILED_RUN_STATUSES, FINISHED_RUN_STATUSES, RunStatus
 from worker.verdicts import RunRecord, load_runs
 
 INPUTS = (
@@ -170,12 +171,12 @@ def load_draws(engine: Engine, campaign_id: int) -> tuple[np.ndarray, np.ndarray
 
 def outcome_value(run: RunRecord, outcome: str) -> float | None:
     """One run's outcome (None: not available for this run)."""
-    if run.status not in ("done", "failed", "timeout"):
+    if run.status not in FINISHED_RUN_STATUSES:
         return None
     if outcome == "failed":
         return float(not run.reached_orbit)
     if outcome == "out_of_box":
-        return float(not (run.status == "done" and run.in_target_box))
+        return float(not (run.status == RunStatus.DONE and run.in_target_box))
     if not run.reached_orbit:
         return None
     v = run.values.get(outcome)
@@ -272,7 +273,9 @@ def outcome_sensitivity(
 
 
 def _bad(run: RunRecord) -> bool:
-    return run.status in ("failed", "timeout") or (run.status == "done" and not run.in_target_box)
+    return run.status in FAILED_RUN_STATUSES or (
+        run.status == RunStatus.DONE and not run.in_target_box
+    )
 
 
 def _no_orbit(run: RunRecord) -> bool:
@@ -280,7 +283,7 @@ def _no_orbit(run: RunRecord) -> bool:
 
 
 def _reason(run: RunRecord) -> str:
-    if run.status != "done":
+    if run.status != RunStatus.DONE:
         return f"{run.status}: {run.failure_reason or ''}".strip()
     pe, ae = run.values.get("perigee_error_nmi"), run.values.get("apogee_error_nmi")
     if pe is None or ae is None:
@@ -289,7 +292,7 @@ def _reason(run: RunRecord) -> str:
 
 
 def _severity(run: RunRecord) -> float:
-    if run.status != "done":
+    if run.status != RunStatus.DONE:
         return math.inf
     return max(
         run.values.get("perigee_error_nmi") or math.inf,
@@ -313,9 +316,7 @@ def attribution(
         fin = [
             r
             for r in runs
-            if r.method == m
-            and r.status in ("done", "failed", "timeout")
-            and r.case_index in row_of
+            if r.method == m and r.status in FINISHED_RUN_STATUSES and r.case_index in row_of
         ]
         is_bad = _bad
         note = f"{sum(map(_bad, fin))} of {len(fin)} finished runs failed or ended outside the box"

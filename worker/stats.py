@@ -18,6 +18,7 @@ from sqlalchemy.engine import Engine
 from sim_core.methods.nn.guidance import HANDOVER_KEY, HANDOVER_NOTE
 from sim_core.models import constants as C
 from worker.db import Run
+from worker.states import PENDING_RUN_STATUSES, RunStatus
 
 THESIS_FIGURES = {  # thesis chapter 5 (500 dispersed cases), for side-by-side tables
     "optimize": "458/500 first try (42 by hand); mean within 25 lb of nominal",
@@ -65,7 +66,7 @@ def _f(x: float) -> float:
 
 def _handed_over(r: sa.Row) -> bool:
     """Did the NN's domain guard hand this run to the predictor-corrector?"""
-    if r.status == "done":
+    if r.status == RunStatus.DONE:
         return r.handover_s is not None
     return HANDOVER_NOTE in (r.failure_reason or "")
 
@@ -93,12 +94,12 @@ def method_stats(engine: Engine, campaign_id: int) -> list[MethodStats]:
     optimum = {
         r.case_index: r.injected_weight_lb
         for r in by_method.get("optimize", [])
-        if r.status == "done" and r.injected_weight_lb is not None
+        if r.status == RunStatus.DONE and r.injected_weight_lb is not None
     }
     out = []
     for method in sorted(by_method):
         rs = by_method[method]
-        done = [r for r in rs if r.status == "done"]
+        done = [r for r in rs if r.status == RunStatus.DONE]
         w = np.array([r.injected_weight_lb for r in done], dtype=float)
         pairs = [
             (optimum[r.case_index], r.injected_weight_lb)
@@ -132,9 +133,9 @@ def method_stats(engine: Engine, campaign_id: int) -> list[MethodStats]:
                 method=method,
                 runs=n,
                 done=len(done),
-                failed=sum(r.status == "failed" for r in rs),
-                timeout=sum(r.status == "timeout" for r in rs),
-                pending=sum(r.status in ("queued", "running") for r in rs),
+                failed=sum(r.status == RunStatus.FAILED for r in rs),
+                timeout=sum(r.status == RunStatus.TIMEOUT for r in rs),
+                pending=sum(r.status in PENDING_RUN_STATUSES for r in rs),
                 success_pct=100.0 * len(done) / n if n else float("nan"),
                 in_box_pct=100.0 * sum(bool(r.in_target_box) for r in done) / n
                 if n

@@ -21,8 +21,6 @@ with a non-finite coordinate is left out, since LocationFix requires numbers.
 import io
 import json
 import math
-import os
-import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -32,10 +30,10 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
 from sim_core.sim.results import FlightResult, MecoSummary
+from worker.files import write_atomic
 
 FT_TO_M = 0.3048  # exact
 LIBRARY = "ascent worker.trajectory_log"
-FILE_MODE = 0o644
 
 # --- the channels: topic -> (schema name, description, [(field, description)]) -----------------
 _VEC3 = "ECI (x, y, z)"
@@ -329,44 +327,12 @@ def write_mcap_bytes(result: FlightResult, extra_metadata: dict[str, str] | None
     return buf.getvalue()
 
 
-def _fsync_dir(directory: Path) -> None:
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:  # e.g. Windows cannot open a directory
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
 def write_mcap(
     result: FlightResult, path: str | Path, extra_metadata: dict[str, str] | None = None
 ) -> Path:
-    """Write `result`'s MCAP log to `path`, crash-safely: a reader sees the old file or the new.
-
-    The bytes go to a temporary file in the same directory, are flushed and fsync'ed, then the
-    file is renamed over `path` (os.replace, atomic) and the directory fsync'ed.
-    """
-    path = Path(path)
-    data = write_mcap_bytes(result, extra_metadata)
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp_name = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    _fsync_dir(directory)
-    return path
+    """Write `result`'s MCAP log to `path`, crash-safely (worker.files.write_atomic): a reader
+    sees the old file or the new."""
+    return write_atomic(path, write_mcap_bytes(result, extra_metadata))
 
 
 def read_mcap_summary(path: str | Path) -> dict[str, dict]:

@@ -38,6 +38,7 @@ from sim_core.models import constants as C
 from worker.campaign import CampaignDefinition
 from worker.db import Campaign, Run
 from worker.requirements import CONFIDENCE, OPS, ColumnTest, Requirement
+from worker.states import FAILED_RUN_STATUSES, PENDING_RUN_STATUSES, RunStatus
 
 PERIGEE_MID_NMI = 0.5 * sum(C.TARGET_PERIGEE_NMI)
 APOGEE_MID_NMI = 0.5 * sum(C.TARGET_APOGEE_NMI)
@@ -51,8 +52,8 @@ TOLERANCE_COLUMNS = (
 )
 MAX_TOTAL_CASES = 10**8  # search cap of `more_cases_to_decide`
 VerdictName = Literal["met", "not met", "undecided"]
-_NOT_RUN = ("queued", "running", "cancelled")
-_FAILED = ("failed", "timeout")
+_NOT_RUN = (*PENDING_RUN_STATUSES, RunStatus.CANCELLED)
+_FAILED = FAILED_RUN_STATUSES
 
 
 # --- the binomial statistics ---------------------------------------------------------------------
@@ -139,7 +140,12 @@ class RunRecord:
     @property
     def reached_orbit(self) -> bool:
         per = self.values.get("perigee_altitude_nmi")
-        return self.status == "done" and self.end_reason == "meco" and per is not None and per > 0
+        return (
+            self.status == RunStatus.DONE
+            and self.end_reason == "meco"
+            and per is not None
+            and per > 0
+        )
 
 
 def load_runs(engine: Engine, campaign_id: int) -> list[RunRecord]:
@@ -165,12 +171,14 @@ def load_runs(engine: Engine, campaign_id: int) -> list[RunRecord]:
     optimum = {
         r.case_index: r.injected_weight_lb
         for r in rows
-        if r.method == "optimize" and r.status == "done" and r.injected_weight_lb is not None
+        if r.method == "optimize"
+        and r.status == RunStatus.DONE
+        and r.injected_weight_lb is not None
     }
     out = []
     for r in rows:
         v: dict[str, float | None] = {c: getattr(r, c) for c in STORED_COLUMNS}
-        if r.status != "done":
+        if r.status != RunStatus.DONE:
             v = dict.fromkeys(STORED_COLUMNS)
         w, per, apo = v["injected_weight_lb"], v["perigee_altitude_nmi"], v["apogee_altitude_nmi"]
         o = optimum.get(r.case_index)
@@ -406,7 +414,7 @@ def campaign_verdicts(engine: Engine, campaign_id: int) -> VerdictsOut:
     return VerdictsOut(
         campaign_id=campaign_id,
         n_cases=row.n_cases,
-        complete=not any(r.status in ("queued", "running") for r in runs),
+        complete=not any(r.status in PENDING_RUN_STATUSES for r in runs),
         verdicts=method_verdicts(runs, d),
         tolerance_values=tolerance_values(runs, d.methods),
         method_notes=notes,

@@ -27,11 +27,11 @@ from service.api.limits import BodyLimit
 from service.api.ratelimit import TokenBuckets
 from service.api.schemas import Health
 from worker.campaign import make_definition
-from worker.config import Settings
 from worker.db import make_engine, upgrade_schema
 from worker.heartbeat import workers
 from worker.prepare import check_first_case
 from worker.queue import work_waiting
+from worker.settings import Settings
 
 API_PREFIX = "/api/v1"
 log = logging.getLogger("ascent.api")
@@ -125,7 +125,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings.from_env()
     upgrade_schema(settings.url)
     engine = make_engine(settings.url)
-    check_first_case(make_definition(cases=1))  # warm the sampler: the first submit is not slower
+    check_first_case(make_definition(cases=1, max_cases=settings.max_cases))  # warm the sampler
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:

@@ -8,9 +8,9 @@ import sqlalchemy as sa
 from fastapi import Depends, HTTPException, Path, Request
 from sqlalchemy.engine import Engine
 
-from worker.config import Settings
 from worker.db import Campaign
 from worker.methods import METHODS
+from worker.settings import Settings
 
 MAX_ID = 2**31 - 1  # ids and indices are 32-bit integer columns
 CampaignId = Annotated[int, Path(ge=1, le=MAX_ID, description="campaign id")]

@@ -20,7 +20,8 @@ from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily, Histo
 from prometheus_client.metrics_core import Metric
 from sqlalchemy.engine import Engine
 
-from worker.db import Campaign, CampaignStatus, RunStatus
+from worker.db import Campaign
+from worker.states import FAILED_RUN_STATUSES, CampaignStatus, RunStatus
 from worker.tallies import DURATION_BUCKETS_S, read_tallies
 
 router = APIRouter(tags=["health"])
@@ -52,7 +53,7 @@ class StoreCollector:
         )
         for method, c in sorted(per.items()):
             done.add_metric([method], c.get(RunStatus.DONE.value, 0))
-            failed.add_metric([method], c.get("failed", 0) + c.get("timeout", 0))
+            failed.add_metric([method], sum(c.get(s, 0) for s in FAILED_RUN_STATUSES))
             flying.add_metric([method], c.get(RunStatus.RUNNING.value, 0))
             queued.add_metric([method], c.get(RunStatus.QUEUED.value, 0))
         hist = HistogramMetricFamily(

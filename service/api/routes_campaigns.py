@@ -24,10 +24,10 @@ from service.api.schemas import (
 )
 from worker import queue
 from worker.campaign import PRESETS, CampaignDefinition, make_definition
-from worker.config import Settings
-from worker.db import Campaign, Run, RunStatus, utcnow
+from worker.db import Campaign, Run, utcnow
 from worker.prepare import body_sha256, check_first_case, enqueue_campaign
 from worker.progress import eta_s, finished, method_counts
+from worker.states import ACTIVE_CAMPAIGNS, PENDING_RUN_STATUSES, CampaignStatus, RunStatus
 from worker.stats import THESIS_FIGURES, method_stats
 
 router = APIRouter(tags=["campaigns"])
@@ -80,16 +80,16 @@ def campaign_out(eng: Engine, row: Any) -> CampaignOut:
     counts = method_counts(eng, row.id)
     methods = list(row.definition.get("methods", []))
     timings, first, last = _run_times(eng, row.id)
-    active = row.status in queue.ACTIVE_CAMPAIGNS
+    active = row.status in ACTIVE_CAMPAIGNS
     never = row.n_cases - row.cases_ready if row.prepared_at is None and not active else 0
     for m in methods if never > 0 else ():  # cancelled (or failed) before these cases existed:
         per = counts.setdefault(m, {})  # their runs will never fly
-        per["cancelled"] = per.get("cancelled", 0) + never
+        per[RunStatus.CANCELLED] = per.get(RunStatus.CANCELLED, 0) + never
     total = sum(sum(c.values()) for c in counts.values())
     fin = sum(finished(c) for c in counts.values())
     end: datetime = utcnow() if active or last is None else last
     elapsed = max(0.0, (end - first).total_seconds()) if first is not None else 0.0
-    remaining = sum(c.get("queued", 0) + c.get("running", 0) for c in counts.values())
+    remaining = sum(sum(c.get(s, 0) for s in PENDING_RUN_STATUSES) for c in counts.values())
     sampling = active and row.prepared_at is None
     if sampling:  # the runs of the cases not sampled yet count too
         total = row.n_cases * len(methods)
@@ -122,19 +122,6 @@ def campaign_out(eng: Engine, row: Any) -> CampaignOut:
         },
         links=links(row.id),
     )
-
-
-def _case_limit_error(d: CampaignDefinition, st: Settings) -> None:
-    if d.kind == "dispersion" and d.cases > st.max_cases:
-        raise RequestValidationError(
-            [
-                {
-                    "loc": ("body", "cases"),
-                    "type": "less_than_equal",
-                    "msg": f"at most {st.max_cases} cases per campaign (ASCENT_MAX_CASES)",
-                }
-            ]
-        )
 
 
 def _body_error(exc: ValidationError, prefix: tuple[str, ...], note: str) -> Exception:
@@ -196,10 +183,9 @@ def submit_campaign(
     if given and "name" not in given:
         given["name"] = ""  # another campaign than the preset's: not named after it
     try:
-        d = make_definition(body.preset, **given)
+        d = make_definition(body.preset, max_cases=st.max_cases, **given)
     except ValidationError as exc:
         raise _body_error(exc, ("body",), "") from None
-    _case_limit_error(d, st)
     try:
         check_first_case(d)
     except ValidationError as exc:  # a draw outside its Case field's range
@@ -255,7 +241,7 @@ def cancel_campaign(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> Campai
     deps.campaign_or_404(eng, campaign_id)
     if not queue.cancel_campaign(eng, campaign_id):
         row = deps.campaign_or_404(eng, campaign_id)
-        if row.status != "cancelled":
+        if row.status != CampaignStatus.CANCELLED:
             raise HTTPException(409, f"campaign {campaign_id} is {row.status}: nothing to cancel")
     return campaign_out(eng, deps.campaign_or_404(eng, campaign_id))
 

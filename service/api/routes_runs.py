@@ -12,9 +12,10 @@ from sqlalchemy.engine import Engine
 
 from service.api import deps
 from service.api.schemas import CasePage, ErrorOut, RunOut, RunStatusName
-from worker.db import DRAW_COLUMNS, SUMMARY_COLUMNS, CaseRow, Run, RunStatus
-from worker.engine import mcap_relpath
+from worker.db import DRAW_COLUMNS, SUMMARY_COLUMNS, CaseRow, Run
+from worker.files import mcap_relpath
 from worker.methods import METHODS
+from worker.states import RunStatus
 
 router = APIRouter(tags=["runs"])
 NOT_FOUND: dict[int | str, dict[str, Any]] = {

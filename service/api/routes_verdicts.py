@@ -12,7 +12,7 @@ from service.api import deps
 from service.api.routes_campaigns import NOT_FOUND, campaign_out
 from service.api.schemas import CampaignOut, ErrorOut
 from service.verdict_plots import cached_sensitivity
-from worker.engine import ExtendRefused, extend_campaign
+from worker.prepare import ExtendRefused, extend_campaign
 from worker.sensitivity import SensitivityOut
 from worker.verdicts import VerdictsOut, campaign_verdicts
 

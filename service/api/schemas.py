@@ -11,13 +11,12 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
 from worker.campaign import PRESETS, CampaignDefinition
-from worker.db import CampaignStatus, RunStatus
+from worker.states import CampaignStatus, RunStatus
 from worker.stats import MethodStats
 
-CampaignStatusName = Literal["queued", "running", "done", "failed", "cancelled"]
-RunStatusName = Literal["queued", "running", "done", "failed", "timeout", "cancelled"]
-assert set(CampaignStatusName.__args__) == {s.value for s in CampaignStatus}  # type: ignore[attr-defined]
-assert set(RunStatusName.__args__) == {s.value for s in RunStatus}  # type: ignore[attr-defined]
+# the statuses' names as Literal types: the OpenAPI schema lists them inline
+CampaignStatusName = Literal[tuple(s.value for s in CampaignStatus)]  # type: ignore[valid-type]
+RunStatusName = Literal[tuple(s.value for s in RunStatus)]  # type: ignore[valid-type]
 
 
 class CampaignSubmit(CampaignDefinition):

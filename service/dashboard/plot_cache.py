@@ -15,7 +15,8 @@ import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
 from service.campaign_plots import load_campaign_data, render
-from worker.db import TERMINAL_RUN_STATUSES, Run
+from worker.db import Run
+from worker.states import TERMINAL_RUN_STATUSES
 
 CACHE_ENTRIES = 64  # PNGs kept (a few hundred kB each)
 _FINISHED = [s.value for s in TERMINAL_RUN_STATUSES]

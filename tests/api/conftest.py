@@ -8,7 +8,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from service.api.app import create_app
-from worker.config import Settings
+from worker.settings import Settings
 
 
 @pytest.fixture

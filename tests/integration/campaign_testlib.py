@@ -16,7 +16,7 @@ import sqlalchemy as sa
 from sim_core.models import constants as C
 from worker.campaign import make_definition
 from worker.db import make_engine, upgrade_schema
-from worker.engine import create_campaign
+from worker.prepare import create_campaign
 from worker.trajectory_log import read_mcap_summary
 
 REPO = Path(__file__).resolve().parents[2]

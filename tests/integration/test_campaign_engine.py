@@ -14,7 +14,7 @@ from campaign_testlib import (
 from pydantic import ValidationError
 
 from worker.campaign import CampaignDefinition, definition_error, make_definition
-from worker.engine import Worker
+from worker.loop import Worker
 from worker.trajectory_log import read_mcap_summary
 
 
@@ -155,7 +155,7 @@ def test_r8_same_seed_same_draws_and_results(tmp_path, db_url):
 
 @ON_BOTH_DATABASES
 def test_survey_campaign_has_the_27_cases(store):
-    from worker.engine import create_campaign
+    from worker.prepare import create_campaign
 
     cid = create_campaign(
         store.engine, make_definition(kind="survey", methods=["openloop"], settings=FAST_SETTINGS)
@@ -166,7 +166,7 @@ def test_survey_campaign_has_the_27_cases(store):
 
 @ON_BOTH_DATABASES
 def test_idempotency_key_gives_one_campaign(store):
-    from worker.engine import create_campaign
+    from worker.prepare import create_campaign
 
     d = make_definition(cases=2, methods=["openloop"], settings=FAST_SETTINGS)
     a = create_campaign(store.engine, d, idempotency_key="abc")

@@ -6,7 +6,7 @@ from campaign_testlib import ON_BOTH_DATABASES
 from service.cli_campaign import campaign_table
 from sim_core.methods.nn.guidance import HANDOVER_KEY
 from sim_core.uncertainty.dispersions import Dispersions, Distribution
-from worker.engine import Worker
+from worker.loop import Worker
 from worker.stats import method_stats
 
 # bench_nn's 4-sigma stress case 8: high, slow, shallow (175,000 ft, 5,500 ft/s, 2.5 deg),

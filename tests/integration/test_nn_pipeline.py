@@ -15,7 +15,8 @@ from sim_core.methods.nn.model import _digest, load_model, save_model
 from sim_core.sim.case import Case
 from worker.campaign import CampaignDefinition
 from worker.db import Run, make_engine, upgrade_schema
-from worker.engine import Worker, create_campaign
+from worker.loop import Worker
+from worker.prepare import create_campaign
 
 CASES = 8
 EPOCHS = 15

@@ -3,7 +3,7 @@ engine (real SQLite file, real process pool), paired with optimize in the stats.
 
 from campaign_testlib import Store
 
-from worker.engine import Worker
+from worker.loop import Worker
 from worker.methods import METHODS
 from worker.stats import method_stats
 

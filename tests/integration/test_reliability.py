@@ -21,8 +21,8 @@ from campaign_testlib import (
     worker_proc,
 )
 
-from worker.engine import Worker
 from worker.faults import FAULT_STEPS
+from worker.loop import Worker
 
 
 def _done(store, cid):

@@ -9,7 +9,8 @@ from sqlalchemy import text
 
 from worker.adaptive import run_until_decided
 from worker.campaign import make_definition
-from worker.engine import ExtendRefused, Worker, create_campaign, extend_campaign
+from worker.loop import Worker
+from worker.prepare import ExtendRefused, create_campaign, extend_campaign
 from worker.sensitivity import campaign_sensitivity
 from worker.verdicts import campaign_verdicts, decide
 

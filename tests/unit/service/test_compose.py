@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from service.cli import build_parser
-from worker.config import ENV_PREFIX, Settings
+from worker.settings import ENV_PREFIX, Settings
 
 REPO = Path(__file__).resolve().parents[3]
 SERVICES = {"api", "worker", "postgres", "dask-scheduler", "dask-worker"}

@@ -7,15 +7,8 @@ import sys
 import pytest
 from pydantic import ValidationError
 
-from worker.config import Settings
-from worker.executors import (
-    BROKEN,
-    DaskExecutor,
-    ExecutorSpecError,
-    LocalExecutor,
-    make_executor,
-    parse_executor,
-)
+from worker.executors import BROKEN, DaskExecutor, LocalExecutor, make_executor
+from worker.settings import ExecutorSpecError, Settings, parse_executor
 
 
 @pytest.mark.parametrize("spec", ["local", "dask://127.0.0.1:8786", "dask://dask-scheduler:1"])

@@ -161,7 +161,7 @@ def test_failed_write_keeps_the_old_file(
     def crash(*_args, **_kwargs):
         raise OSError("disk gone")
 
-    monkeypatch.setattr(tl.os, "replace", crash)
+    monkeypatch.setattr(os, "replace", crash)  # worker.files.write_atomic's rename
     with pytest.raises(OSError, match="disk gone"):
         tl.write_mcap(result, path, {"attempt": "2"})
     assert path.read_bytes() == old

@@ -1,14 +1,15 @@
-"""Settings of the campaign engine: one `Settings` model read from `ASCENT_*` variables.
-
-A plain pydantic model filled from `os.environ` (no pydantic-settings dependency):
+"""Settings of the service and its workers: one `Settings` (pydantic-settings), read from
+`ASCENT_*` environment variables and validated when a command or the API starts.
 
 * `ASCENT_DATA_DIR`       data directory (MCAP files, default database)   default `./data`
 * `ASCENT_DATABASE_URL`   SQLAlchemy URL                 default `sqlite:///<data_dir>/ascent.db`
-* `ASCENT_MAX_CASES`      the largest campaign accepted                    default 100000
+* `ASCENT_MAX_CASES`      the largest campaign accepted (submit, extend)   default 100000
+* `ASCENT_WORKERS`        a worker's pool processes (`--workers`)          default: CPUs
 * `ASCENT_LEASE_S`        how long a claim holds without a heartbeat [s]   default 60
 * `ASCENT_POLL_S`         idle wait of a worker between queue polls [s]    default 0.5
 * `ASCENT_EXECUTOR`       where runs execute: `local` (process pool) or `dask://HOST:PORT`
                           (a dask.distributed scheduler)                   default `local`
+* `ASCENT_NO_WARMUP`      1: no warm-up flight in a new pool or Dask worker  default 0
 * `ASCENT_API_TOKEN`      bearer token(s) the API requires, comma-separated (several: key
                           rotation; empty: no auth)                        default empty
 * `ASCENT_API_TOKEN_FILE` a file of more tokens (one per line or comma-separated)  default none
@@ -16,29 +17,54 @@ A plain pydantic model filled from `os.environ` (no pydantic-settings dependency
 * `ASCENT_IDEMPOTENCY_TTL_S` how long an Idempotency-Key is remembered [s]  default 86400
 * `ASCENT_SUBMIT_RATE_PER_MIN` submits per client and minute (0: no limit) default 60
 * `ASCENT_WORKER_STALE_S` a worker heartbeat older than this is no worker [s]  default 30
+
+Not here: `ASCENT_CACHE_DIR` and `ASCENT_NO_COMPILE` (read by sim_core.compiled.codegen, which
+imports nothing of the worker) and the fault injection of the tests (worker.faults).
 """
 
-import os
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
-
-from worker.executors import parse_executor
+from pydantic import Field, ValidationError, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
 
 ENV_PREFIX = "ASCENT_"
+DASK_SCHEME = "dask://"
 
 
-class Settings(BaseModel):
-    """Engine settings; `Settings.from_env()` reads them, keyword overrides win."""
+class ExecutorSpecError(ValueError):
+    """An executor setting that is neither `local` nor `dask://HOST:PORT`."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+def parse_executor(spec: str) -> str:
+    """Validate an executor spec; returns it ("local" or "dask://HOST:PORT")."""
+    if spec == "local":
+        return spec
+    if spec.startswith(DASK_SCHEME):
+        host, _, port = spec[len(DASK_SCHEME) :].rpartition(":")
+        if host and port.isdigit() and 0 < int(port) < 65536:
+            return spec
+    raise ExecutorSpecError(f"{spec!r}: expected 'local' or 'dask://HOST:PORT'")
+
+
+class Settings(BaseSettings):
+    """`Settings()` reads the environment; keyword arguments win over it."""
+
+    model_config = SettingsConfigDict(
+        env_prefix=ENV_PREFIX,
+        env_ignore_empty=True,  # ASCENT_X= (empty) is the default, as if unset
+        extra="forbid",
+        frozen=True,
+        allow_inf_nan=False,
+    )
 
     data_dir: Path = Path("./data")
     database_url: str = ""
     max_cases: int = Field(100_000, ge=1)
+    workers: int | None = Field(None, ge=1)
     lease_s: float = Field(60.0, gt=0.0)
     poll_s: float = Field(0.5, gt=0.0)
     executor: str = "local"
+    no_warmup: bool = False
     api_token: str = Field("", repr=False)
     api_token_file: Path | None = None
     max_body_bytes: int = Field(1_048_576, ge=1)
@@ -53,14 +79,8 @@ class Settings(BaseModel):
 
     @classmethod
     def from_env(cls, **overrides: object) -> "Settings":
-        """Values from `ASCENT_<FIELD>` variables, then `overrides` (None ignored)."""
-        values: dict[str, object] = {}
-        for name in cls.model_fields:
-            env = os.environ.get(ENV_PREFIX + name.upper())
-            if env not in (None, ""):
-                values[name] = env
-        values.update({k: v for k, v in overrides.items() if v is not None})
-        return cls.model_validate(values)
+        """The environment's settings with `overrides` (None ignored: an option not given)."""
+        return cls(**{k: v for k, v in overrides.items() if v is not None})
 
     @property
     def api_tokens(self) -> tuple[str, ...]:
@@ -83,3 +103,13 @@ class Settings(BaseModel):
         if self.database_url:
             return self.database_url
         return f"sqlite:///{(self.data_dir / 'ascent.db').resolve()}"
+
+
+def settings_error(exc: ValidationError) -> str:
+    """A refused setting as one line naming the field and its variable, e.g. `field workers
+    (ASCENT_WORKERS): Input should be a valid integer, ... (got 'abc')`."""
+    first = exc.errors()[0]
+    field = ".".join(str(x) for x in first["loc"])
+    return (
+        f"field {field} ({ENV_PREFIX}{field.upper()}): {first['msg']} (got {first.get('input')!r})"
+    )

@@ -1,34 +1,27 @@
-"""The campaign engine: a campaign becomes runs (case x method), and a worker executes them.
+"""The worker loop: one worker's main process, from claims to stored results.
 
-* `worker.prepare` stores a campaign (`enqueue_campaign`: the submit) and samples its cases
-  (`prepare_step`: the worker's job; `create_campaign`: both at once) - every case once (its
-  draws depend only on (seed, index)), the draws as typed columns and the `Case` as JSON, one
-  queued run per (case, method): every method flies the same stored case.
-* `Worker` is the main process of a worker: it prepares queued campaigns (worker.prepare),
-  claims runs with a lease (worker.queue),
-  submits them to its executor (worker.executors: the local process pool, or a Dask
-  cluster), heartbeats the leases while they fly, and for each result writes the MCAP file
-  (tmp, fsync, rename) BEFORE committing the row, which counts only if its attempt is still the
-  current one (a refused stale result has its file removed).
+A `Worker` prepares queued campaigns (worker.prepare: settings, then the cases in chunks),
+claims runs with a lease (worker.queue), submits them to its executor (worker.executors: the
+local process pool, or a Dask cluster) as the task `worker.task.execute_run`, heartbeats the
+leases while they fly, and for each result writes the MCAP file (worker.files: tmp, fsync,
+rename) BEFORE committing the row, which counts only if its attempt is still the current one
+(a refused stale result has its file removed). Finished campaigns lose their orphan files.
 
-Failures: `RunFailed` (the method's own verdict, deterministic) -> failed at once with its
-reason; another exception -> retried up to `max_attempts`, then failed with its type and
-message; a dead pool child (`BrokenProcessPool`: the pool breaks entirely) -> the pool is
-rebuilt and every run in flight re-queued, each death counted, failed after `max_attempts`
-deaths; after a break with several runs in flight the worker runs one at a time until those
-suspects have run alone, so a poison case does not use up its bystanders' attempts. On Dask a
-dead Dask worker's tasks are rescheduled by Dask; a task that Dask gives up on (`KilledWorker`)
-counts as one death of its run. A run past `task_timeout_s` -> marked `timeout`: on Dask its
-task is cancelled; the local pool has no per-task cancel, so its children are killed and the
-other runs re-queued uncharged.
+Failures follow the failure policy of worker.states (`after_failure`); what the loop adds is
+telling them apart. `RunFailed` -> failed at once with its reason; another exception ->
+retried (an error); a dead pool child (`BrokenProcessPool`: the pool breaks entirely) -> the
+pool is rebuilt and every run in flight re-queued, each charged a death; after a break with
+several runs in flight the worker runs one at a time until those suspects have run alone, so
+a poison case does not use up its bystanders' attempts. On Dask a dead Dask worker's tasks
+are rescheduled by Dask; a task that Dask gives up on (`KilledWorker`) counts as one death of
+its run. A run past `task_timeout_s` -> `timeout`: on Dask its task is cancelled; the local
+pool has no per-task cancel, so its children are killed and the other runs re-queued
+uncharged.
 
 Run `Worker.run` in the main thread (the local pool's processes die with the thread that
 started them: see `worker.executors.LocalExecutor`).
 """
 
-import json
-import math
-import os
 import sys
 import time
 from collections.abc import Callable
@@ -40,128 +33,21 @@ from typing import Any
 import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
-from sim_core.sim.case import Case
 from worker import queue
+from worker.build import build_all
 from worker.campaign import CampaignDefinition
-from worker.db import SUMMARY_COLUMNS, Run, RunStatus
 from worker.executors import BROKEN, LOST, Executor, make_executor
 from worker.faults import fault_point
+from worker.files import mcap_relpath, sweep_orphan_files, write_atomic
 from worker.heartbeat import Heartbeat
-from worker.methods import MethodSettings, RunFailed, run_method
-from worker.prepare import (  # noqa: F401 - the campaign API, re-exported
-    ExtendRefused,
-    campaign_for_key,
-    create_campaign,
-    extend_campaign,
-    load_definition,
-    prepare_step,
-    resolve_settings,
-    sampled_cases,
-    unprepared_campaigns,
-)
+from worker.methods import RunFailed
+from worker.prepare import load_definition, prepare_step, unprepared_campaigns
+from worker.states import RunStatus
+from worker.task import execute_run
 
 ProgressFn = Callable[[], None]
 
 
-# --- campaigns (stored and prepared in worker.prepare) -------------------------------------------
-
-
-def load_case(engine: Engine, campaign_id: int, case_index: int) -> Case:
-    return Case.model_validate(queue.case_json(engine, campaign_id, case_index))
-
-
-def mcap_relpath(campaign_id: int, case_index: int, method: str, attempt: int) -> str:
-    """A run's MCAP file under the data directory: built from stored ids only."""
-    return f"campaigns/{int(campaign_id)}/runs/{int(case_index)}_{method}_{int(attempt)}.mcap"
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write `data` to `path` via a temporary name in the same directory, fsync, rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-    try:
-        view = memoryview(data)
-        while view:
-            view = view[os.write(fd, view) :]
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-    os.replace(tmp, path)
-    dfd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dfd)
-    finally:
-        os.close(dfd)
-
-
-def sweep_orphan_files(engine: Engine, data_dir: Path, campaign_id: int) -> int:
-    """Remove the files of a finished campaign that no result row points at: superseded
-    attempts whose clean-up a crash interrupted, temporary files of killed writers."""
-    with engine.begin() as conn:
-        keep = {
-            p
-            for (p,) in conn.execute(
-                sa.select(Run.mcap_path).where(
-                    Run.campaign_id == campaign_id, Run.mcap_path.is_not(None)
-                )
-            )
-        }
-    run_dir = Path(data_dir) / mcap_relpath(campaign_id, 0, "x", 0).rsplit("/", 1)[0]
-    if not run_dir.is_dir():
-        return 0
-    n = 0
-    for f in run_dir.iterdir():
-        if f"{run_dir.relative_to(data_dir)}/{f.name}" not in keep and (
-            f.name.endswith(".mcap") or f.name.endswith(".tmp")
-        ):
-            f.unlink(missing_ok=True)
-            n += 1
-    return n
-
-
-# --- the task, in a pool child or on a Dask worker ---------------------------------------------
-def execute_run(
-    method: str, case_json: dict[str, Any], settings_json: dict[str, Any], metadata: dict[str, str]
-) -> dict[str, Any]:
-    """Fly one run (in a pool child or on a Dask worker): its summary, wall time, details and
-    MCAP bytes."""
-    from worker.trajectory_log import write_mcap_bytes
-
-    case = Case.model_validate(case_json)
-    settings = MethodSettings.model_validate(settings_json)
-    t0 = time.perf_counter()
-    result = run_method(method, case, settings)
-    wall = result.wall_time_s if result.wall_time_s else time.perf_counter() - t0
-    summary = result.summary.model_dump()
-    details = json.loads(json.dumps(result.details, default=_json_default), parse_constant=_nan)
-    return {
-        "summary": {k: _finite_or_none(summary[k]) for k in SUMMARY_COLUMNS},
-        "wall_time_s": float(wall),
-        "details": details,
-        "mcap": write_mcap_bytes(result, metadata),
-    }
-
-
-def _finite_or_none(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
-
-
-def _nan(_: str) -> None:
-    return None
-
-
-def _json_default(v: Any) -> Any:
-    if hasattr(v, "tolist"):
-        return v.tolist()
-    if hasattr(v, "model_dump"):
-        return v.model_dump(mode="json")
-    return str(v)
-
-
-# --- the worker --------------------------------------------------------------------------------
 @dataclass
 class InFlight:
     claim: queue.Claim
@@ -237,7 +123,6 @@ class Worker:
         global _COMPILED_READY
         if _COMPILED_READY:
             return
-        from worker.build import build_all
 
         def progress(k: int, n: int, b: Any) -> None:
             self.report_status(f"preparing compiled code ({k} of {n}): {b.name}")
@@ -321,7 +206,7 @@ class Worker:
 
     def _complete(self) -> None:
         for cid in queue.complete_campaigns(self.engine):
-            sweep_orphan_files(self.engine, self.data_dir, cid)
+            sweep_orphan_files(self.data_dir, cid, queue.mcap_paths(self.engine, cid))
 
     def _shutdown(self) -> None:
         for item in list(self._inflight.values()):
@@ -390,7 +275,7 @@ class Worker:
                 d.max_attempts,
                 died=kind == LOST,
             )
-            if status == RunStatus.FAILED.value:
+            if status == RunStatus.FAILED:
                 self.stats.failed += 1
             return
         del self._inflight[fut]
@@ -448,7 +333,7 @@ class Worker:
                     died=True,
                 )
                 suspects += 1
-                if status == RunStatus.FAILED.value:
+                if status == RunStatus.FAILED:
                     self.stats.failed += 1
         if timed_out is None:
             self._log(
