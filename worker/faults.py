@@ -70,8 +70,9 @@ def fault_slow(case: Case, s: MethodSettings) -> FlightResult:
 def fault_partial_result(case: Case, s: MethodSettings) -> FlightResult:
     import struct
     import sys
+    from types import FrameType
 
-    frame = sys._getframe()
+    frame: FrameType | None = sys._getframe()
     while frame is not None and frame.f_code.co_name != "_process_worker":
         frame = frame.f_back
     if frame is None:

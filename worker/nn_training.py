@@ -22,7 +22,7 @@ import numpy as np
 import sqlalchemy as sa
 
 from sim_core.methods.nn.model import EPOCHS, NNModel, train_model
-from sim_core.methods.nn.training_set import Trajectory, build_sets
+from sim_core.methods.nn.training_set import NET1_SPACING_S, Trajectory, build_sets
 from sim_core.models import constants as C
 from sim_core.uncertainty.dispersions import Dispersions, Distribution
 from worker.campaign import CampaignDefinition
@@ -182,8 +182,8 @@ def train_pipeline(
         raise RuntimeError(
             f"only {len(trajs)} training case(s) converged: " + "; ".join(figures["failures"])
         )
-    kw = {} if net1_spacing_s is None else {"net1_spacing_s": net1_spacing_s}
-    sets = build_sets(trajs, seed, **kw)
+    spacing_s = NET1_SPACING_S if net1_spacing_s is None else net1_spacing_s
+    sets = build_sets(trajs, seed, spacing_s)
     if log:
         log(
             f"training sets from {len(trajs)} cases: "

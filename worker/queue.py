@@ -12,6 +12,9 @@ resumed cannot overwrite the run's new attempt. Failed attempts move as the fail
 Claims run in one `BEGIN IMMEDIATE` transaction on SQLite (see worker.db) and with
 `FOR UPDATE SKIP LOCKED` on PostgreSQL; each claimed row is re-checked by its UPDATE's
 rowcount, so two workers never hold one run.
+
+One module on purpose (past 400 lines): every statement that changes a status is here, beside
+the fencing rule they all follow.
 """
 
 import os
@@ -397,7 +400,7 @@ def mcap_paths(engine: Engine, campaign_id: int) -> set[str]:
     """The MCAP files a campaign's run rows point at (relative to the data directory)."""
     with engine.begin() as conn:
         return {
-            p
+            str(p)
             for (p,) in conn.execute(
                 sa.select(Run.mcap_path).where(
                     Run.campaign_id == campaign_id, Run.mcap_path.is_not(None)

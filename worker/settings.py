@@ -23,6 +23,7 @@ imports nothing of the worker) and the fault injection of the tests (worker.faul
 """
 
 from pathlib import Path
+from typing import Any
 
 from pydantic import Field, ValidationError, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -78,7 +79,7 @@ class Settings(BaseSettings):
         return parse_executor(v)
 
     @classmethod
-    def from_env(cls, **overrides: object) -> "Settings":
+    def from_env(cls, **overrides: Any) -> "Settings":
         """The environment's settings with `overrides` (None ignored: an option not given)."""
         return cls(**{k: v for k, v in overrides.items() if v is not None})
 
