@@ -5,14 +5,14 @@ FROM python:3.11-slim
 RUN apt-get update \
     && apt-get install -y --no-install-recommends gcc libc6-dev \
     && rm -rf /var/lib/apt/lists/*
-WORKDIR /app
-COPY pyproject.toml README.md alembic.ini ./
-COPY migrations ./migrations
+WORKDIR /src
+COPY pyproject.toml README.md ./
 COPY sim_core ./sim_core
 COPY worker ./worker
 COPY service ./service
-# editable: worker.db finds alembic.ini and migrations/ next to the packages, in /app
-RUN pip install --no-cache-dir -e .
+# not editable: the package carries its migrations (worker/migrations); the sources go
+RUN pip install --no-cache-dir . && rm -rf /src
+WORKDIR /app
 ENV PYTHONUNBUFFERED=1
 EXPOSE 8000 8786 8787
 CMD ["ascent", "--help"]

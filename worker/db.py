@@ -1,8 +1,9 @@
 """The campaign store: SQLAlchemy 2 models, the engine (SQLite tuned for many writers), and
 the schema upgrade.
 
-The schema comes only from the Alembic migrations in `migrations/` (`upgrade_schema()` runs
-`alembic upgrade head`); these models describe it for queries, and
+The schema comes only from the Alembic migrations in `worker/migrations/` (`upgrade_schema()`
+runs `alembic upgrade head`, configured from the package's path: no alembic.ini, so an
+installed package upgrades its database too); these models describe it for queries, and
 `tests/migration/` checks that the two agree.
 
 SQLite: WAL journal (readers never block the writer), a busy timeout, foreign keys on, and
@@ -26,7 +27,7 @@ from sim_core.uncertainty.dispersions import DESCRIPTORS, VARIABLES
 from worker.states import CampaignStatus, RunStatus
 
 SQLITE_BUSY_TIMEOUT_MS = 60_000
-REPO_ROOT = Path(__file__).resolve().parent.parent
+MIGRATIONS = Path(__file__).resolve().parent / "migrations"
 
 
 # the draws stored as typed columns (units in names); all draws also go to cases.draws (JSON)
@@ -224,13 +225,13 @@ def make_engine(url: str) -> Engine:
 
 
 def alembic_config(url: str) -> Any:
-    """The repository's alembic.ini pointed at `url`."""
+    """Alembic's configuration for `url`: the package's migrations, no ini file."""
     from alembic.config import Config
 
-    cfg = Config(str(REPO_ROOT / "alembic.ini"))
-    cfg.set_main_option("script_location", str(REPO_ROOT / "migrations"))
+    cfg = Config()
+    cfg.set_main_option("script_location", str(MIGRATIONS))
+    cfg.set_main_option("path_separator", "os")
     cfg.set_main_option("sqlalchemy.url", url.replace("%", "%%"))
-    cfg.attributes["configure_logger"] = False
     return cfg
 
 

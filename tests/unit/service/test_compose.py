@@ -105,6 +105,7 @@ def test_dockerfile_builds_the_package_with_a_compiler():
     text = (REPO / "Dockerfile").read_text()
     assert text.startswith("#") and "FROM python:3.11-slim" in text
     assert re.search(r"apt-get install .*\bgcc\b", text)
-    assert re.search(r"pip install .*-e \.", text)
-    for path in ("migrations", "sim_core", "worker", "service", "alembic.ini"):
+    assert re.search(r"pip install [^\n]*\.(\s|$)", text)
+    assert not re.search(r"pip install [^\n]*-e ", text)  # the package, not the tree
+    for path in ("sim_core", "worker", "service"):
         assert path in text, path

@@ -1,6 +1,5 @@
-"""Alembic environment: the URL from the caller's config, else from worker.config.Settings."""
-
-from logging.config import fileConfig
+"""Alembic environment: the URL from the caller's config (worker.db.alembic_config), else
+from the settings (the `alembic` command in a checkout: ASCENT_DATABASE_URL)."""
 
 from alembic import context
 
@@ -8,8 +7,6 @@ from worker.db import Base, make_engine
 from worker.settings import Settings
 
 config = context.config
-if config.config_file_name is not None and config.attributes.get("configure_logger", True):
-    fileConfig(config.config_file_name)
 
 target_metadata = Base.metadata
 
