@@ -5,7 +5,7 @@ set one), unless `--insecure-no-token` says so, which is then logged loudly.
 
 `--with-worker` starts `ascent worker` as a child process on the same database and data
 directory (given in its environment, so no password shows in `ps`), so that the worker's pool
-runs in that process's main thread (worker.engine: the pool's fork server dies with the thread
+runs in that process's main thread (worker.loop: the pool's fork server dies with the thread
 that started it). `WorkerSupervisor` restarts a child that dies (any exit but a clean stop),
 after a backoff of 1, 2, 4 ... 60 s (back to 1 s once a child has lived 60 s), and logs each
 death and restart. The child dies with the server (PR_SET_PDEATHSIG, even on SIGKILL; the

@@ -1,7 +1,7 @@
 """Campaigns that run until the answer is known (`--until-decided --max-cases M`).
 
 After each batch, the verdicts (worker.verdicts) are computed; while some are undecided and
-the campaign has fewer than `max_cases` cases, it is extended (worker.engine.extend_campaign)
+the campaign has fewer than `max_cases` cases, it is extended (worker.prepare.extend_campaign)
 by the fewest further cases that would decide one of them if its failure rate stays as
 observed (the nearest decision: never overshoots a requirement with no failures), at least
 `MIN_BATCH`, and at most up to `max_cases`. A verdict whose observed rate equals its
