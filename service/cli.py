@@ -6,10 +6,9 @@ option) end with one line on stderr naming the field and exit code 2, never a tr
 
 import argparse
 import json
-import math
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,8 +20,7 @@ from sim_core.models import constants as C
 from sim_core.models.aero import AeroTableError, AeroTables, load_tables
 from sim_core.sim.case import Case
 from sim_core.sim.results import FlightResult
-
-METHODS = ("openloop", "optimize", "pc", "pc-optimal", "nn", "nn-thesis", "peg", "peg-delayed")
+from worker.methods import METHODS, OPTIMUM, MethodSettings, RunFailed, fly_optimum
 
 THESIS_NOMINAL = {  # thesis 4.1.1, the POST2/NPSOL optimum
     "injected_weight_lb": 50435.0,
@@ -68,132 +66,64 @@ def _read_aero(path: str | None) -> AeroTables | None:
         raise UserError(str(exc)) from None
 
 
+FLY_OPTIONS = {"nn_model_path": "--model"}  # a MethodSettings field -> its `ascent fly` option
+
+
+def _method_settings(args: argparse.Namespace) -> MethodSettings:
+    """The flight's settings from the options; a value out of range (MethodSettings) is refused
+    naming its option."""
+    fields = {
+        "step_s": args.step_s,
+        "alpha_table_deg": args.alpha_table_deg,
+        "meco_velocity_fps": args.meco_velocity_fps,
+        "nn_model_path": args.model,
+        "peg_delay_dynamic_pressure_psf": args.peg_delay_dynamic_pressure_psf,
+    }
+    try:
+        return MethodSettings.model_validate(fields)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        name = str(first["loc"][0])
+        option = FLY_OPTIONS.get(name, "--" + name.replace("_", "-"))
+        where = "".join(f" value {i + 1}" for i in first["loc"][1:] if isinstance(i, int))
+        raise UserError(f"{option}{where}: {first['msg']}") from None
+
+
 def _fly(args: argparse.Namespace) -> tuple[FlightResult, dict[str, object]]:
-    """Fly the chosen method; returns the result and extra lines to report."""
+    """Fly the chosen method (worker.methods); returns the result and extra lines to report."""
     case = _read_case(args.case)
     aero = _read_aero(args.aero)
-    if args.method == "optimize":
-        return _optimize(case, aero, args)
-    if args.method in ("pc", "pc-optimal"):
-        return _guided(case, aero, args)
-    if args.method in ("nn", "nn-thesis"):
-        return _nn(case, aero, args)
-    if args.method in ("peg", "peg-delayed"):
-        return _peg(case, aero, args)
-    from sim_core.methods.openloop import fly_openloop
-
+    settings = _method_settings(args)
+    method = METHODS[args.method]
+    if args.free_control and method.name != OPTIMUM:
+        raise UserError(f"--free-control: only with --method {OPTIMUM}")
+    if method.start_note:
+        print(method.start_note, file=sys.stderr)
     try:
-        r = fly_openloop(case, args.alpha_table_deg, args.meco_velocity_fps, args.step_s, aero)
-    except ValueError as exc:
+        if args.free_control:
+            return _free_control(case, settings, aero)
+        result = method.fly(case, settings, aero)
+    except RunFailed as exc:
+        raise UserError(exc.reason) from None
+    except ValueError as exc:  # a case the simulation refuses
         raise UserError(str(exc)) from None
-    return r, {}
+    return result, method.notes(result)
 
 
-def _guided(
-    case: Case, aero: AeroTables | None, args: argparse.Namespace
+def _free_control(
+    case: Case, settings: MethodSettings, aero: AeroTables | None
 ) -> tuple[FlightResult, dict[str, object]]:
-    from sim_core.methods.pc import fly_pc
-    from sim_core.methods.pc_optimal import fly_pc_optimal
+    """The optimum, and from it the free-control optimum: what the 10-node table costs."""
+    from sim_core.methods.free_control import optimize_free
 
-    fly = fly_pc if args.method == "pc" else fly_pc_optimal
-    print(
-        "flying with guidance (the first run builds and compiles the inner loop: a few "
-        "minutes once, cached in ~/.cache/ascent)...",
-        file=sys.stderr,
-    )
-    r = _flown(lambda: fly(case, args.step_s, aero))
-    g = r.details.get("guidance", [])
-    n = len(g) if isinstance(g, list) else 0
-    recoveries = sum(len(e.get("recoveries", [])) for e in g) if isinstance(g, list) else 0
-    return r, {"guidance_intervals": n, "recoveries": recoveries}
-
-
-def _nn(
-    case: Case, aero: AeroTables | None, args: argparse.Namespace
-) -> tuple[FlightResult, dict[str, object]]:
-    from service.cli_nn import load_model_or_error
-    from sim_core.methods.nn.guidance import THESIS, NNOptions, fly_nn
-
-    model = load_model_or_error(args.model)
-    options = THESIS if args.method == "nn-thesis" else NNOptions()
-    r = _flown(lambda: fly_nn(case, model, args.step_s, aero, options, args.method))
-    return r, _phases(r) | {"model_sha256": model.content_sha256}
-
-
-def _peg(
-    case: Case, aero: AeroTables | None, args: argparse.Namespace
-) -> tuple[FlightResult, dict[str, object]]:
-    from sim_core.methods.peg.guidance import PegOptions, fly_peg
-
-    q = args.peg_delay_dynamic_pressure_psf
-    if not (math.isfinite(q) and 0.0 < q <= 1000.0):
-        raise UserError("--peg-delay-dynamic-pressure-psf: must be within 0..1000 psf (above 0)")
-    options = PegOptions(delayed=args.method == "peg-delayed", delay_dynamic_pressure_psf=q)
-    r = _flown(lambda: fly_peg(case, args.step_s, aero, options))
-    g = r.details.get("guidance", [])
-    held = sum(1 for e in g if e.get("note")) if isinstance(g, list) else 0
-    return r, _phases(r) | {"held_cycles": held}
-
-
-def _flown(fly: Callable[[], FlightResult]) -> FlightResult:
-    """A guided flight; its failure (or a bad case) as a one-line user error."""
-    from sim_core.methods.pc import GuidanceFailed
-
-    try:
-        return fly()
-    except GuidanceFailed as exc:
-        raise UserError(f"guidance failed: {exc.reason}") from None
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
-
-
-def _phases(r: FlightResult) -> dict[str, object]:
-    """The number of guidance intervals of a flight and how many of each phase."""
-    g = r.details.get("guidance", [])
-    phases = [e.get("phase") for e in g] if isinstance(g, list) else []
-    return {
-        "guidance_intervals": len(phases),
-        "phases": {p: phases.count(p) for p in dict.fromkeys(phases)},
+    result, opt = fly_optimum(case, settings, aero)
+    free = optimize_free(case, aero, opt)
+    return result, METHODS[OPTIMUM].notes(result) | {
+        "free_control_status": free.status,
+        "free_control_injected_weight_lb": round(free.injected_weight_lb, 1),
+        "parameterization_gap_lb": round(free.gap_lb, 1),
+        "free_control_solve_time_s": round(free.solve_time_s, 2),
     }
-
-
-def _optimize(
-    case: Case, aero: AeroTables | None, args: argparse.Namespace
-) -> tuple[FlightResult, dict[str, object]]:
-    from sim_core.methods.optimize import optimize_case
-
-    if not 0.05 <= args.step_s <= 10.0:
-        raise UserError("--step-s: must be within 0.05..10 s")
-    print(
-        "optimizing (the first run builds and compiles the NLP: a few minutes once, "
-        "cached in ~/.cache/ascent)...",
-        file=sys.stderr,
-    )
-    opt = optimize_case(case, aero, check_step_s=args.step_s)
-    if opt.flight is None:
-        raise UserError(f"optimization did not converge: {opt.reason}")
-    extra: dict[str, object] = {
-        "converged": opt.converged,
-        "status": opt.reason,
-        "alpha_table_deg": [round(a, 3) for a in opt.controls.alpha_table_deg],
-        "meco_velocity_fps": round(opt.controls.meco_velocity_fps, 3),
-        "iterations": opt.iterations,
-        "solve_time_s": round(opt.solve_time_s, 3),
-        "attempts": [f"{a.strategy}: {a.status}" for a in opt.attempts],
-        "predicted_weight_lb": round(opt.predicted_weight_lb, 1),
-        "suspect_non_optimal": opt.suspect_non_optimal,
-    }
-    if args.free_control:
-        from sim_core.methods.free_control import optimize_free
-
-        free = optimize_free(case, aero, opt)
-        extra |= {
-            "free_control_status": free.status,
-            "free_control_injected_weight_lb": round(free.injected_weight_lb, 1),
-            "parameterization_gap_lb": round(free.gap_lb, 1),
-            "free_control_solve_time_s": round(free.solve_time_s, 2),
-        }
-    return opt.flight.model_copy(update={"wall_time_s": opt.solve_time_s}), extra
 
 
 def _print_summary(result: FlightResult) -> None:
@@ -284,7 +214,10 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         "alpha table (Table 4.1) and MECO velocity, nominal case.",
     )
     fly.add_argument(
-        "--method", choices=METHODS, default="openloop", help="guidance method (default: openloop)"
+        "--method",
+        choices=tuple(METHODS),
+        default="openloop",
+        help="guidance method (worker.methods; default: openloop)",
     )
     fly.add_argument(
         "--alpha-table-deg",

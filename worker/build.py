@@ -1,8 +1,8 @@
 """Build every compiled library the registered methods need, ahead of any request.
 
 `build_all(progress, jobs)` first probes, in this process, which libraries the methods ask for
-(each method's `TRIGGERS` entry constructs what the method compiles, with compiling switched
-off: present libraries load, missing ones are noted), then builds the missing ones in
+(each registered method's `build` constructs what the method compiles, with compiling
+switched off: present libraries load, missing ones are noted), then builds the missing ones in
 parallel, one fresh process per library (`codegen.ONLY_ENV` makes that process compile that
 library alone). Run by `ascent build` (and so by `make run` / `make test`) and by a worker at
 start; with everything cached it costs one probe (about a second).
@@ -16,66 +16,13 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 
 from sim_core.compiled import codegen
+from worker.methods import METHODS
 
 
-def _table() -> None:
-    from sim_core.methods import optimize
-    from sim_core.sim import flight
-
-    m = flight.table_model()
-    _ = m.chunk, m.meco_c, m.outputs
-    optimize.problem()  # the nominal optimum's NLP (the open-loop default table)
-
-
-def _optimize() -> None:
-    from sim_core.methods import optimize
-
-    _table()
-    _ = optimize.problem().targeter
-
-
-def _pc() -> None:
-    from sim_core.methods import pc
-    from sim_core.sim import flight
-
-    m = flight.pitch_model()
-    _ = m.chunk, m.meco_c, m.outputs, m.step_c
-    pc.inner_loop()
-
-
-def _pc_optimal() -> None:
-    from sim_core.methods import pc_optimal
-
-    _pc()
-    pc_optimal.optimal_inner_loop()
-
-
-def _nn() -> None:
-    from sim_core.methods.nn import guidance as nn_guidance
-
-    _pc()
-    nn_guidance._features()
-
-
-def _peg() -> None:
-    from sim_core.methods.peg import cycle as peg_cycle
-
-    _pc()
-    peg_cycle._iterate()
-    peg_cycle._navigation()
-
-
-# method (worker.methods.METHODS) -> what constructs its compiled functions
-TRIGGERS: dict[str, Callable[[], None]] = {
-    "openloop": _table,
-    "optimize": _optimize,
-    "pc": _pc,
-    "pc-optimal": _pc_optimal,
-    "nn": _nn,
-    "nn-thesis": _nn,
-    "peg": _peg,
-    "peg-delayed": _peg,
-}
+def triggers() -> dict[str, Callable[[], None]]:
+    """Method name -> its `build` (worker.methods: constructs what it compiles), for every
+    registered method that compiles code of its own."""
+    return {name: m.build for name, m in METHODS.items() if m.build is not None}
 
 
 @dataclass(frozen=True)
@@ -96,7 +43,7 @@ def probe() -> dict[str, str]:
     os.environ[codegen.ONLY_ENV] = ""  # compile nothing here
     missing: dict[str, str] = {}
     try:
-        for method, trigger in TRIGGERS.items():
+        for method, trigger in triggers().items():
             codegen.STATUS.clear()
             trigger()
             for name, status in codegen.STATUS.items():
@@ -116,7 +63,7 @@ def _build_one(name: str, method: str) -> Built:
     t0 = time.perf_counter()
     os.environ[codegen.ONLY_ENV] = name
     try:
-        TRIGGERS[method]()
+        triggers()[method]()
         status = codegen.STATUS.get(name, "failed")
     except Exception:  # noqa: BLE001 (reported as a failed library; runs fall back to the VM)
         status = "failed"

@@ -18,9 +18,8 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-import worker.faults  # noqa: F401  (registers the test-only methods when enabled)
 from sim_core.uncertainty.dispersions import Dispersions
-from worker.methods import METHODS, MethodSettings
+from worker.methods import METHODS, MethodSettings, known_methods
 from worker.requirements import Requirement, default_requirements
 from worker.settings import Settings
 
@@ -47,7 +46,11 @@ class CampaignDefinition(BaseModel):
         description="number of cases (<= ASCENT_MAX_CASES)",
     )
     seed: int = Field(0, ge=0, lt=2**63)
-    methods: list[str] = Field(default_factory=lambda: ["optimize", "openloop"], min_length=1)
+    methods: list[str] = Field(
+        default_factory=lambda: ["optimize", "openloop"],
+        min_length=1,
+        description="registered method names (worker.methods; GET /api/v1/methods lists them)",
+    )
     dispersions: Dispersions = Field(default_factory=Dispersions)
     settings: MethodSettings = Field(default_factory=MethodSettings)
     task_timeout_s: float = Field(600.0, gt=0.0, le=86_400.0)
@@ -78,7 +81,7 @@ class CampaignDefinition(BaseModel):
     def _known_methods(cls, v: list[str]) -> list[str]:
         unknown = [m for m in v if m not in METHODS]
         if unknown:
-            raise ValueError(f"unknown method {unknown[0]!r}; known: {', '.join(sorted(METHODS))}")
+            raise ValueError(f"unknown method {unknown[0]!r}; known: {known_methods()}")
         if len(set(v)) != len(v):
             raise ValueError("methods must be unique")
         return v

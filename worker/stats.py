@@ -2,10 +2,11 @@
 
 One function serves the CLI table, the HTML report and the service's /stats: success and
 inside-box shares, injected-weight statistics, the paired gap to the case's optimum (same case
-index, method `optimize`) in weight and in equivalent delta-v (Isp g0 ln(W_opt / W)), apsides
-errors from the middle of the eq. 4.9 ranges, wall time per run, and how many runs the NN's
-domain guard handed to the predictor-corrector (done runs: details key HANDOVER_KEY; failed
-runs: their reason), so a user sees how often the NN really flew.
+index, method `optimize`; of the methods registered `paired`) in weight and in equivalent
+delta-v (Isp g0 ln(W_opt / W)), apsides errors from the middle of the eq. 4.9 ranges, wall
+time per run, and how many runs the NN's domain guard handed to the predictor-corrector (done
+runs: details key HANDOVER_KEY; failed runs: their reason), so a user sees how often the NN
+really flew.
 """
 
 import math
@@ -18,6 +19,7 @@ from sqlalchemy.engine import Engine
 from sim_core.methods.nn.guidance import HANDOVER_KEY, HANDOVER_NOTE
 from sim_core.models import constants as C
 from worker.db import Run
+from worker.methods import OPTIMUM, paired
 from worker.states import PENDING_RUN_STATUSES, RunStatus
 
 THESIS_FIGURES = {  # thesis chapter 5 (500 dispersed cases), for side-by-side tables
@@ -93,7 +95,7 @@ def method_stats(engine: Engine, campaign_id: int) -> list[MethodStats]:
         by_method.setdefault(r.method, []).append(r)
     optimum = {
         r.case_index: r.injected_weight_lb
-        for r in by_method.get("optimize", [])
+        for r in by_method.get(OPTIMUM, [])
         if r.status == RunStatus.DONE and r.injected_weight_lb is not None
     }
     out = []
@@ -104,7 +106,7 @@ def method_stats(engine: Engine, campaign_id: int) -> list[MethodStats]:
         pairs = [
             (optimum[r.case_index], r.injected_weight_lb)
             for r in done
-            if r.case_index in optimum and method != "optimize"
+            if r.case_index in optimum and paired(method)
         ]
         gap = np.array([o - m for o, m in pairs])
         dv = np.array([C.ISP_S * C.G0_FPS2 * math.log(o / m) for o, m in pairs if o > 0 < m])

@@ -11,7 +11,6 @@ import json
 import time
 from typing import Any
 
-import worker.faults  # noqa: F401  (registers the test-only methods when enabled)
 from sim_core.models import constants as C
 from sim_core.sim.case import Case
 from worker.db import SUMMARY_COLUMNS, finite_or_none

@@ -9,7 +9,7 @@ from fastapi import Depends, HTTPException, Path, Request
 from sqlalchemy.engine import Engine
 
 from worker.db import Campaign
-from worker.methods import METHODS
+from worker.methods import METHODS, known_methods
 from worker.settings import Settings
 
 MAX_ID = 2**31 - 1  # ids and indices are 32-bit integer columns
@@ -44,7 +44,7 @@ def campaign_or_404(eng: Engine, campaign_id: int) -> Any:
 def known_method(method: str) -> str:
     """A method name from a path or query, checked against the registry before any query."""
     if method not in METHODS:
-        raise HTTPException(404, f"no method {method[:64]!r}; known: {', '.join(sorted(METHODS))}")
+        raise HTTPException(404, f"no method {method[:64]!r}; known: {known_methods()}")
     return method
 
 

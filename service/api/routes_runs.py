@@ -14,7 +14,7 @@ from service.api import deps
 from service.api.schemas import CasePage, ErrorOut, RunOut, RunStatusName
 from worker.db import DRAW_COLUMNS, SUMMARY_COLUMNS, CaseRow, Run
 from worker.files import mcap_relpath
-from worker.methods import METHODS
+from worker.methods import METHODS, known_methods
 from worker.states import RunStatus
 
 router = APIRouter(tags=["runs"])
@@ -41,7 +41,7 @@ def _method_filter(method: str | None) -> str | None:
                 {
                     "loc": ("query", "method"),
                     "type": "enum",
-                    "msg": f"unknown method {method[:64]!r}; known: {', '.join(sorted(METHODS))}",
+                    "msg": f"unknown method {method[:64]!r}; known: {known_methods()}",
                 }
             ]
         )

@@ -7,7 +7,6 @@ request ever reaches the file system. Authentication is the app's middleware
 (`service.api.auth`), as for every other route.
 """
 
-import inspect
 from pathlib import Path
 from typing import Annotated
 
@@ -70,11 +69,10 @@ def static_file(name: str) -> FileResponse:
 
 @router.get("/api/v1/methods", tags=["campaigns"])
 def list_methods() -> dict[str, list[dict[str, str]]]:
-    """The methods a campaign can fly, with the first line of each one's description."""
+    """The methods a campaign can fly (the registry, worker.methods), with their descriptions."""
     return {
         "methods": [
-            {"name": name, "description": next(iter((inspect.getdoc(fn) or "").splitlines()), "")}
-            for name, fn in sorted(METHODS.items())
+            {"name": name, "description": m.description} for name, m in sorted(METHODS.items())
         ]
     }
 

@@ -20,7 +20,6 @@ def store(request, tmp_path):
     s.engine.dispose()
 
 
-import worker.faults  # noqa: E402
 import worker.methods  # noqa: E402
 
-worker.methods.METHODS.update(worker.faults.FAULT_METHODS)
+worker.methods.register_fault_methods()  # if another test directory imported it earlier

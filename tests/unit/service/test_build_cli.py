@@ -3,7 +3,7 @@
 import subprocess
 import sys
 
-from worker.build import TRIGGERS, Built, progress_line
+from worker.build import Built, progress_line, triggers
 from worker.faults import FAULT_METHODS
 from worker.methods import METHODS
 
@@ -16,7 +16,7 @@ def _ascent(*args: str) -> subprocess.CompletedProcess[str]:
 
 def test_every_registered_method_has_a_build_trigger():
     # the test-only fault methods (registered when enabled) compile nothing of their own
-    assert set(TRIGGERS) == set(METHODS) - set(FAULT_METHODS)
+    assert set(triggers()) == set(METHODS) - set(FAULT_METHODS)
 
 
 def test_build_on_a_built_cache_is_up_to_date():
