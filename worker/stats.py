@@ -163,3 +163,25 @@ def method_stats(engine: Engine, campaign_id: int) -> list[MethodStats]:
             )
         )
     return out
+
+
+def paired_differences(engine: Engine, first_id: int, second_id: int) -> dict[str, list[float]]:
+    """{method: injected weight [lb] of campaign `second_id` minus `first_id`'s, one value per
+    case index both flew to done}, in method-name order (methods with no pair left out)."""
+    with engine.connect() as conn:
+        rows = conn.execute(
+            sa.select(Run.campaign_id, Run.method, Run.case_index, Run.injected_weight_lb).where(
+                Run.campaign_id.in_((first_id, second_id)), Run.status == RunStatus.DONE
+            )
+        ).all()
+    w = {(r.campaign_id, r.method, r.case_index): r.injected_weight_lb for r in rows}
+    out = {}
+    for m in sorted({k[1] for k in w}):
+        d = [
+            w[(second_id, m, k)] - w[(first_id, m, k)]
+            for (c, mm, k) in w
+            if c == first_id and mm == m and (second_id, m, k) in w
+        ]
+        if d:
+            out[m] = d
+    return out

@@ -4,11 +4,10 @@ import math
 from datetime import UTC, datetime
 from typing import Annotated, Any
 
-import sqlalchemy as sa
 from fastapi import Depends, HTTPException, Path, Request
 from sqlalchemy.engine import Engine
 
-from worker.db import Campaign
+from worker.listing import campaign_row
 from worker.methods import METHODS, known_methods
 from worker.settings import Settings
 
@@ -34,8 +33,7 @@ SettingsDep = Annotated[Settings, Depends(_settings)]
 
 def campaign_or_404(eng: Engine, campaign_id: int) -> Any:
     """The campaign's row, or a 404 naming it."""
-    with eng.begin() as conn:
-        row = conn.execute(sa.select(Campaign).where(Campaign.id == campaign_id)).first()
+    row = campaign_row(eng, campaign_id)
     if row is None:
         raise HTTPException(404, f"no campaign {campaign_id}")
     return row

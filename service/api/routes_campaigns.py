@@ -4,7 +4,6 @@ statistics, presets."""
 from datetime import datetime
 from typing import Annotated, Any, cast
 
-import sqlalchemy as sa
 from fastapi import APIRouter, Depends, Header, HTTPException, Query, Response
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
@@ -22,11 +21,11 @@ from service.api.schemas import (
     ErrorOut,
     StatsOut,
 )
-from worker import queue
+from worker import listing, queue
 from worker.campaign import PRESETS, CampaignDefinition, make_definition
-from worker.db import Campaign, Run, utcnow
+from worker.db import utcnow
 from worker.prepare import body_sha256, check_first_case, enqueue_campaign
-from worker.progress import eta_s, finished, method_counts
+from worker.progress import eta_s, finished
 from worker.states import ACTIVE_CAMPAIGNS, PENDING_RUN_STATUSES, CampaignStatus, RunStatus
 from worker.stats import THESIS_FIGURES, method_stats
 
@@ -58,28 +57,15 @@ def links(campaign_id: int) -> CampaignLinks:
     )
 
 
-def _run_times(eng: Engine, campaign_id: int) -> tuple[dict[str, Any], Any, Any]:
-    """Per-method mean and total wall time of done runs; the first claim, the last finish."""
-    with eng.begin() as conn:
-        rows = conn.execute(
-            sa.select(Run.method, sa.func.avg(Run.wall_time_s), sa.func.sum(Run.wall_time_s))
-            .where(Run.campaign_id == campaign_id, Run.status == RunStatus.DONE.value)
-            .group_by(Run.method)
-        ).all()
-        first, last = conn.execute(
-            sa.select(sa.func.min(Run.started_at), sa.func.max(Run.finished_at)).where(
-                Run.campaign_id == campaign_id
-            )
-        ).one()
-    timings = {m: {"mean_wall_time_s": mean, "total_wall_time_s": total} for m, mean, total in rows}
-    return timings, first, last
-
-
-def campaign_out(eng: Engine, row: Any) -> CampaignOut:
-    """The full view of one campaign row."""
-    counts = method_counts(eng, row.id)
+def campaign_out(listed: listing.ListedCampaign) -> CampaignOut:
+    """The full view of one campaign (worker.listing)."""
+    row, first, last = listed.row, listed.first_started_at, listed.last_finished_at
+    counts = {m: dict(c) for m, c in listed.counts.items()}  # a copy: never-run runs added
     methods = list(row.definition.get("methods", []))
-    timings, first, last = _run_times(eng, row.id)
+    timings = {
+        m: {"mean_wall_time_s": mean, "total_wall_time_s": total}
+        for m, (mean, total) in listed.done_wall_time_s.items()
+    }
     active = row.status in ACTIVE_CAMPAIGNS
     never = row.n_cases - row.cases_ready if row.prepared_at is None and not active else 0
     for m in methods if never > 0 else ():  # cancelled (or failed) before these cases existed:
@@ -209,26 +195,21 @@ def list_campaigns(
     offset: Annotated[int, Query(ge=0, le=deps.MAX_ID)] = 0,
 ) -> CampaignPage:
     """Campaigns, newest first, optionally of one status."""
-    where = [Campaign.status == status] if status else []
-    with eng.begin() as conn:
-        total = conn.execute(sa.select(sa.func.count()).select_from(Campaign).where(*where))
-        n = int(total.scalar_one())
-        rows = conn.execute(
-            sa.select(Campaign)
-            .where(*where)
-            .order_by(Campaign.id.desc())
-            .limit(limit)
-            .offset(offset)
-        ).all()
+    n, listed = listing.list_campaigns(eng, status, limit, offset, newest_first=True)
     return CampaignPage(
-        items=[campaign_out(eng, r) for r in rows], total=n, limit=limit, offset=offset
+        items=[campaign_out(c) for c in listed], total=n, limit=limit, offset=offset
     )
+
+
+def campaign_view(eng: Engine, campaign_id: int) -> CampaignOut:
+    """The full view of a stored campaign, or a 404 naming it."""
+    return campaign_out(listing.with_runs(eng, [deps.campaign_or_404(eng, campaign_id)])[0])
 
 
 @router.get("/campaigns/{campaign_id}", response_model=CampaignOut, responses=NOT_FOUND)
 def get_campaign(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> CampaignOut:
     """Status, runs per method and status, progress and ETA, wall times."""
-    return campaign_out(eng, deps.campaign_or_404(eng, campaign_id))
+    return campaign_view(eng, campaign_id)
 
 
 @router.post(
@@ -243,7 +224,7 @@ def cancel_campaign(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> Campai
         row = deps.campaign_or_404(eng, campaign_id)
         if row.status != CampaignStatus.CANCELLED:
             raise HTTPException(409, f"campaign {campaign_id} is {row.status}: nothing to cancel")
-    return campaign_out(eng, deps.campaign_or_404(eng, campaign_id))
+    return campaign_view(eng, campaign_id)
 
 
 @router.get("/campaigns/{campaign_id}/stats", response_model=StatsOut, responses=NOT_FOUND)

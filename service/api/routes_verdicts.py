@@ -9,7 +9,7 @@ from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ConfigDict, Field
 
 from service.api import deps
-from service.api.routes_campaigns import NOT_FOUND, campaign_out
+from service.api.routes_campaigns import NOT_FOUND, campaign_view
 from service.api.schemas import CampaignOut, ErrorOut
 from service.verdict_plots import cached_sensitivity
 from worker.prepare import ExtendRefused, extend_campaign
@@ -65,4 +65,4 @@ def extend(
         ) from None
     except ValueError as exc:
         raise HTTPException(422, f"field cases: draws give an invalid case: {exc}") from None
-    return campaign_out(eng, deps.campaign_or_404(eng, campaign_id))
+    return campaign_view(eng, campaign_id)

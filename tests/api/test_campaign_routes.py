@@ -100,7 +100,7 @@ def test_cancel_a_queued_campaign(client):
 def test_stress_preset_submit_flies_the_4_sigma_corners(client):
     """The stress preset from the API: its definition in /presets, a submit over it keeps its
     corner sampling and dispersed atmosphere, and the stored cases are the 4-sigma corners."""
-    from service.cli_campaign import PRESET_NAMES
+    from service.cli.campaign_parser import PRESET_NAMES
 
     assert set(PRESET_NAMES) == set(PRESETS)  # the CLI offers every preset
     stress = client.get("/api/v1/presets").json()["stress"]

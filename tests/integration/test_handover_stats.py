@@ -3,7 +3,7 @@ stats count them (the JSON lookup on SQLite and PostgreSQL), the CLI table shows
 
 from campaign_testlib import ON_BOTH_DATABASES
 
-from service.cli_campaign import campaign_table
+from service.cli.tables import campaign_table
 from sim_core.methods.nn.guidance import HANDOVER_KEY
 from sim_core.uncertainty.dispersions import Dispersions, Distribution
 from worker.loop import Worker

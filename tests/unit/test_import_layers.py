@@ -11,9 +11,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 LAYERS = ("sim_core", "worker", "service")  # each may import only those before it
-# the one cycle still there, left to the split of the CLI modules (#13): the campaign commands
-# and the verdict commands call each other's helpers. Fixing it fails this test: drop the entry.
-KNOWN_CYCLES = [["service.cli_campaign", "service.cli_verdicts"]]
+KNOWN_CYCLES: list[list[str]] = []  # (the CLI modules' cycle went with their split, #13)
 
 
 def _modules() -> dict[str, Path]:
@@ -102,7 +100,7 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_the_walk_sees_the_imports():
     graph = _graph()
     assert {"sim_core.sim.case", "worker.db", "worker.states"} <= graph["worker.prepare"]
-    assert "worker.loop" in graph["service.cli_campaign"]  # a function-local import
+    assert "worker.loop" in graph["service.cli.running"]  # a function-local import
 
 
 def test_no_import_cycle():

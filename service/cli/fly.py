@@ -1,21 +1,18 @@
-"""The `ascent` command line: fly one case, run campaigns, serve the API (`ascent serve`).
+"""`ascent fly`: fly one case with one registered method (worker.methods) and print its MECO
+summary next to the thesis optimum, and what the method reports beyond it (`Method.notes`).
 
-Errors in what the user gave (a bad case file, an unreadable aero table, an out-of-range
-option) end with one line on stderr naming the field and exit code 2, never a traceback.
+A bad case file, aero table or option value ends with one line naming it (exit code 2).
 """
 
 import argparse
 import json
 import sys
-import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
 
-from service.cli_types import positive_int
-from service.errors import UserError
+from service.cli.errors import UserError
 from sim_core.models import constants as C
 from sim_core.models.aero import AeroTableError, AeroTables, load_tables
 from sim_core.sim.case import Case
@@ -162,51 +159,8 @@ def cmd_fly(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_build(args: argparse.Namespace) -> int:
-    """`ascent build`: build every compiled library the methods need (cached)."""
-    from worker.build import build_all, progress_line
-
-    t0 = time.perf_counter()
-    out = build_all(
-        lambda k, n, b: print(progress_line(k, n, b), file=sys.stderr, flush=True), args.jobs
-    )
-    failed = [b.name for b in out if b.status != "built"]
-    if failed:
-        raise UserError(f"could not build {', '.join(failed)} (is a C compiler installed?)")
-    what = f"{len(out)} libraries built" if out else "compiled code up to date"
-    print(f"ascent build: {what} in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-    return 0
-
-
-def _add_build_command(sub: Any) -> None:
-    b = sub.add_parser(
-        "build",
-        help="build every compiled library the methods need (once per install)",
-        description="Generate and compile the C code of every method's CasADi functions into "
-        "the cache (ASCENT_CACHE_DIR, default ~/.cache/ascent), one process per library. "
-        "Nothing is done for what is already built.",
-    )
-    b.add_argument(
-        "--jobs",
-        type=positive_int,
-        default=2,
-        help="libraries built in parallel (default: %(default)s)",
-    )
-    b.set_defaults(func=cmd_build)
-
-
-def build_parser(only: str | None = None) -> argparse.ArgumentParser:
-    """The `ascent` parser; `only` ('fly' or 'build'): that command alone, so that a quick
-    command does not import the campaign and service modules (and scipy.stats)."""
-    parser = argparse.ArgumentParser(
-        prog="ascent",
-        description="Monte Carlo ascent guidance analysis for a TSTO upper stage "
-        "(staging to MECO, 50 x 100 nmi target).",
-    )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    if only == "build":
-        _add_build_command(sub)
-        return parser
+def add_fly_command(sub: Any) -> None:
+    """Add `fly` to the `ascent` parser."""
     fly = sub.add_parser(
         "fly",
         help="fly one case to MECO and print its summary",
@@ -275,30 +229,3 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     fly.add_argument("--mcap", metavar="FILE.mcap", help="write the time histories as MCAP")
     fly.add_argument("--plot", metavar="FILE.png", help="write a plot of the time histories")
     fly.set_defaults(func=cmd_fly)
-    if only == "fly":
-        return parser
-    from service.cli_campaign import add_campaign_commands
-    from service.cli_nn import add_nn_commands
-    from service.cli_serve import add_serve_command
-
-    add_campaign_commands(sub)
-    add_serve_command(sub)
-    add_nn_commands(sub)
-    _add_build_command(sub)
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the `ascent` command."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    first = argv[0] if argv else None
-    args = build_parser(first if first in ("fly", "build") else None).parse_args(argv)
-    try:
-        return int(args.func(args))
-    except UserError as exc:
-        print(f"ascent: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -25,8 +25,9 @@ import threading
 import time
 from typing import Any
 
-from service.cli_types import positive_int
-from service.errors import UserError
+from service.cli import store
+from service.cli.arg_types import positive_int
+from service.cli.errors import UserError
 
 WORKER_STOP_S = 30.0
 BACKOFF_S = (1.0, 60.0)  # first and largest wait before a restart
@@ -127,13 +128,6 @@ class WorkerSupervisor:
         self._thread.join(timeout=WORKER_STOP_S + 10.0)
 
 
-def _shown(url: str) -> str:
-    """A database URL fit for a log line (no password)."""
-    import sqlalchemy as sa
-
-    return sa.make_url(url).render_as_string(hide_password=True)
-
-
 def _stop(child: subprocess.Popen[bytes]) -> None:
     if child.poll() is None:
         child.terminate()
@@ -175,9 +169,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     from service.api.app import create_app
     from service.api.auth import RedactTokens
-    from service.cli_campaign import _settings
 
-    settings = _settings(args)
+    settings = store.settings(args)
     try:
         tokens = settings.api_tokens
     except ValueError as exc:
@@ -186,16 +179,14 @@ def cmd_serve(args: argparse.Namespace) -> int:
     try:
         app = create_app(settings)  # schema upgraded here, before the worker opens the database
     except sa.exc.SQLAlchemyError as exc:
-        raise UserError(
-            f"database {_shown(settings.url)}: {type(exc).__name__}: {str(exc).splitlines()[0]}"
-        ) from None
+        raise store.database_error(settings.url, exc) from None
     supervisor = WorkerSupervisor(settings, args.workers) if args.with_worker else None
     child = supervisor.start() if supervisor else None
     auth = f"{len(tokens)} token(s) accepted" if tokens else "no token (ASCENT_API_TOKEN unset)"
     worker = f"; worker pid {child.pid} (restarted if it dies)" if child else ""
     print(
         f"ascent: serving http://{args.host}:{args.port}/ ({auth}); database "
-        f"{_shown(settings.url)}{worker}",
+        f"{store.shown(settings.url)}{worker}",
         file=sys.stderr,
     )
     config = uvicorn.Config(app, host=args.host, port=args.port, log_level=args.log_level)
@@ -239,16 +230,7 @@ def add_serve_command(subparsers: Any) -> None:
     p.add_argument(
         "--workers", type=positive_int, help="with --with-worker: pool processes (default: CPUs)"
     )
-    p.add_argument(
-        "--database-url",
-        "--db",
-        dest="db",
-        metavar="URL",
-        help="database URL (default: ASCENT_DATABASE_URL or sqlite:///<data dir>/ascent.db)",
-    )
-    p.add_argument(
-        "--data-dir", metavar="DIR", help="data directory (default: ASCENT_DATA_DIR or ./data)"
-    )
+    store.add_options(p)
     p.add_argument(
         "--log-level",
         default="info",

@@ -14,16 +14,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from service.cli_types import positive_int, seed, sigma_scale
+from service.cli.arg_types import positive_int, seed, sigma_scale
+from service.cli.errors import UserError
 from sim_core.models import constants as C
 
 DEFAULT_SEED = 431  # thesis 4.3.1; any seed but the campaigns' and benchmarks' (0, 1)
-
-
-def _user_error(msg: str) -> Exception:
-    from service.errors import UserError
-
-    return UserError(msg)
 
 
 def load_model_or_error(path: str | None) -> Any:
@@ -35,7 +30,7 @@ def load_model_or_error(path: str | None) -> Any:
     try:
         return load_model(model_path(path))
     except ModelError as exc:
-        raise _user_error(f"--model: {exc}") from None
+        raise UserError(f"--model: {exc}") from None
 
 
 def _log(msg: str) -> None:
@@ -48,9 +43,9 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     if not out.parent.is_dir():
-        raise _user_error(f"--out {out}: directory {out.parent} does not exist")
+        raise UserError(f"--out {out}: directory {out.parent} does not exist")
     if out.exists() and not args.force:
-        raise _user_error(f"--out {out}: exists (a model is never overwritten; --force to do so)")
+        raise UserError(f"--out {out}: exists (a model is never overwritten; --force to do so)")
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="ascent-nn-") as tmp:
         work = Path(args.work_dir) if args.work_dir else Path(tmp)
@@ -59,7 +54,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                 work, args.cases, args.seed, args.workers, args.sigma_scale, args.epochs, log=_log
             )
         except RuntimeError as exc:
-            raise _user_error(str(exc)) from None
+            raise UserError(str(exc)) from None
     digest = save_model(model, out)
     _log(
         f"model written to {out} (sha256 {digest[:16]}...), {time.perf_counter() - t0:.1f} s in all"
