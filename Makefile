@@ -30,7 +30,7 @@ test-slow: build
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/mypy sim_core worker
+	$(BIN)/mypy sim_core worker service
 
 bench: $(STAMP)
 	$(BIN)/python -m bench.bench_trajectory

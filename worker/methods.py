@@ -314,7 +314,7 @@ def _phases(r: FlightResult) -> dict[str, object]:
 
 
 def _optimize_notes(r: FlightResult) -> dict[str, object]:
-    d = r.details
+    d: dict[str, Any] = dict(r.details)  # as run_optimize stores them
     return {
         "converged": True,  # a flight of `optimize` is its converged optimum (else RunFailed)
         "status": "converged",

@@ -6,7 +6,7 @@ fields override a preset (default: the thesis preset).
 
 import dataclasses
 from datetime import datetime
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
@@ -14,9 +14,14 @@ from worker.campaign import PRESETS, CampaignDefinition
 from worker.states import CampaignStatus, RunStatus
 from worker.stats import MethodStats
 
-# the statuses' names as Literal types: the OpenAPI schema lists them inline
-CampaignStatusName = Literal[tuple(s.value for s in CampaignStatus)]  # type: ignore[valid-type]
-RunStatusName = Literal[tuple(s.value for s in RunStatus)]  # type: ignore[valid-type]
+# the statuses' names as Literal types: the OpenAPI schema lists them inline (for mypy, which
+# cannot read a Literal built at run time, a str)
+if TYPE_CHECKING:
+    CampaignStatusName = str
+    RunStatusName = str
+else:
+    CampaignStatusName = Literal[tuple(s.value for s in CampaignStatus)]
+    RunStatusName = Literal[tuple(s.value for s in RunStatus)]
 
 
 class CampaignSubmit(CampaignDefinition):
