@@ -24,13 +24,12 @@ from sqlalchemy.engine import Engine
 
 from service.campaign_plots import DPI, METHOD_COLORS, STYLE, NoPlotData
 from worker.convergence import QUANTITIES, convergence
-from worker.db import Campaign, Run
+from worker.db import Campaign
+from worker.progress import finished_runs
 from worker.sensitivity import OUTCOMES, SensitivityOut, campaign_sensitivity
-from worker.states import TERMINAL_RUN_STATUSES
 from worker.verdicts import load_runs
 
 VERDICT_PLOT_NAMES = ("sensitivity", "convergence")
-_FINISHED = [s.value for s in TERMINAL_RUN_STATUSES]
 _cache: OrderedDict[tuple[str, int, str], SensitivityOut] = OrderedDict()
 _lock = threading.Lock()
 
@@ -38,14 +37,10 @@ _lock = threading.Lock()
 def runs_version(engine: Engine, campaign_id: int) -> str:
     """'<cases>-<finished runs>-<latest finish>': changes when a run finishes or cases are added."""
     with engine.connect() as conn:
-        n, last = conn.execute(
-            sa.select(sa.func.count(), sa.func.max(Run.finished_at)).where(
-                Run.campaign_id == campaign_id, Run.status.in_(_FINISHED)
-            )
-        ).one()
         cases = conn.execute(
             sa.select(Campaign.n_cases).where(Campaign.id == campaign_id)
         ).scalar_one_or_none()
+    n, last = finished_runs(engine, campaign_id)
     return f"{cases}-{n}-{last.isoformat() if last else 'none'}"
 
 

@@ -4,6 +4,8 @@ Shared by `ascent campaign run` (progress lines on stderr) and the API (`GET
 /api/v1/campaigns/{id}`): one count query, one ETA rule.
 """
 
+from datetime import datetime
+
 import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
@@ -25,6 +27,18 @@ def method_counts(engine: Engine, campaign_id: int) -> dict[str, dict[str, int]]
     for method, status, n in rows:
         out.setdefault(method, {})[status] = int(n)
     return out
+
+
+def finished_runs(engine: Engine, campaign_id: int) -> tuple[int, datetime | None]:
+    """(runs of the campaign in a final status, the latest finish time): what changes when a
+    run finishes (the dashboard's plot versions)."""
+    with engine.connect() as conn:
+        n, last = conn.execute(
+            sa.select(sa.func.count(), sa.func.max(Run.finished_at)).where(
+                Run.campaign_id == campaign_id, Run.status.in_(sorted(FINISHED_STATUSES))
+            )
+        ).one()
+    return int(n), last
 
 
 def finished(counts: dict[str, int]) -> int:

@@ -1,6 +1,5 @@
-"""What routes share: the app's engine and settings, bounded id parameters, JSON-safe values."""
+"""What routes share: the app's engine and settings, bounded id parameters, UTC times."""
 
-import math
 from datetime import UTC, datetime
 from typing import Annotated, Any
 
@@ -44,17 +43,6 @@ def known_method(method: str) -> str:
     if method not in METHODS:
         raise HTTPException(404, f"no method {method[:64]!r}; known: {known_methods()}")
     return method
-
-
-def finite(value: Any) -> Any:
-    """`value` with every non-finite float (NaN: undefined statistic) replaced by None."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [finite(v) for v in value]
-    return value
 
 
 def utc(t: datetime | None) -> datetime | None:

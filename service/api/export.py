@@ -24,6 +24,7 @@ from sqlalchemy.engine import Engine
 
 from service.api import deps
 from service.api.schemas import ErrorOut
+from service.json_safe import finite
 from worker.db import DRAW_COLUMNS, SUMMARY_COLUMNS, CaseRow, Run
 
 router = APIRouter(tags=["export"])
@@ -78,7 +79,7 @@ def rows(eng: Engine, campaign_id: int, n_cases: int) -> Iterator[list[dict[str,
                 )
                 .order_by(Run.case_index, Run.method)
             ).all()
-        yield [deps.finite(dict(r._mapping)) for r in batch]
+        yield [finite(dict(r._mapping)) for r in batch]
 
 
 def _csv(batches: Iterator[list[dict[str, Any]]]) -> Iterator[str]:

@@ -21,6 +21,7 @@ from service.api.schemas import (
     ErrorOut,
     StatsOut,
 )
+from service.json_safe import finite
 from worker import listing, queue
 from worker.campaign import PRESETS, CampaignDefinition, make_definition
 from worker.db import utcnow
@@ -231,5 +232,5 @@ def cancel_campaign(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> Campai
 def campaign_stats(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> Any:
     """The per-method table (worker.stats), next to the thesis' figures."""
     deps.campaign_or_404(eng, campaign_id)
-    rows = [deps.finite(s.as_dict()) for s in method_stats(eng, campaign_id)]
+    rows = [finite(s.as_dict()) for s in method_stats(eng, campaign_id)]
     return {"methods": rows, "thesis": THESIS_FIGURES}

@@ -12,6 +12,7 @@ from sqlalchemy.engine import Engine
 
 from service.api import deps
 from service.api.schemas import CasePage, ErrorOut, RunOut, RunStatusName
+from service.json_safe import finite
 from worker.db import DRAW_COLUMNS, SUMMARY_COLUMNS, CaseRow, Run
 from worker.files import mcap_relpath
 from worker.methods import METHODS, known_methods
@@ -96,7 +97,7 @@ def list_cases(
         }
         for c in cases
     ]
-    return deps.finite({"items": items, "total": n, "limit": limit, "offset": offset})
+    return finite({"items": items, "total": n, "limit": limit, "offset": offset})
 
 
 def _run_row(eng: Engine, campaign_id: int, case_index: int, method: str) -> Any:
@@ -134,7 +135,7 @@ def get_run(
     r = _run_row(eng, campaign_id, case_index, method)
     done = r.status == RunStatus.DONE.value
     base = _run_path(campaign_id, case_index, method)
-    return deps.finite(
+    return finite(
         {
             "campaign_id": r.campaign_id,
             "case_index": r.case_index,

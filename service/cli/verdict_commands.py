@@ -4,23 +4,12 @@ service.cli.tables."""
 
 import argparse
 import json
-import math
 import sys
-from typing import Any
 
 from service.cli import running, store
 from service.cli.errors import UserError
 from service.cli.tables import drivers_text, verdict_table
-
-
-def _nan_free(obj: Any) -> Any:
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _nan_free(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_nan_free(v) for v in obj]
-    return obj
+from service.json_safe import finite
 
 
 def cmd_campaign_verdict(args: argparse.Namespace) -> int:
@@ -39,7 +28,7 @@ def cmd_campaign_verdict(args: argparse.Namespace) -> int:
         doc = out.model_dump(mode="json")
         if sens is not None:
             doc["sensitivity"] = sens.model_dump(mode="json")
-        print(json.dumps(_nan_free(doc), indent=1))
+        print(json.dumps(finite(doc), indent=1))
         return 0
     print(verdict_table(out))
     if sens is not None:

@@ -11,25 +11,17 @@ import threading
 from collections import OrderedDict
 from pathlib import Path
 
-import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
 from service.campaign_plots import load_campaign_data, render
-from worker.db import Run
-from worker.states import TERMINAL_RUN_STATUSES
+from worker.progress import finished_runs
 
 CACHE_ENTRIES = 64  # PNGs kept (a few hundred kB each)
-_FINISHED = [s.value for s in TERMINAL_RUN_STATUSES]
 
 
 def plot_version(engine: Engine, campaign_id: int) -> str:
     """'<finished runs>-<latest finish time>': changes whenever a run reaches a final status."""
-    with engine.connect() as conn:
-        n, last = conn.execute(
-            sa.select(sa.func.count(), sa.func.max(Run.finished_at)).where(
-                Run.campaign_id == campaign_id, Run.status.in_(_FINISHED)
-            )
-        ).one()
+    n, last = finished_runs(engine, campaign_id)
     return f"{n}-{last.isoformat() if last else 'none'}"
 
 
