@@ -9,10 +9,11 @@ from sqlalchemy import text
 
 from worker.adaptive import run_until_decided
 from worker.campaign import make_definition
+from worker.confidence import decide
 from worker.loop import Worker
 from worker.prepare import ExtendRefused, create_campaign, extend_campaign
 from worker.sensitivity import campaign_sensitivity
-from worker.verdicts import campaign_verdicts, decide
+from worker.verdicts import campaign_verdicts
 
 ALWAYS = [
     {

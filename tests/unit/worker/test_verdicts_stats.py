@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from worker.verdicts import (
+from worker.confidence import (
     clopper_pearson,
     decide,
     more_cases_to_decide,
