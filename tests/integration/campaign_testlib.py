@@ -15,7 +15,7 @@ import sqlalchemy as sa
 
 from sim_core.models import constants as C
 from worker.campaign import make_definition
-from worker.db import make_engine, upgrade_schema
+from worker.db import SUMMARY_COLUMNS, make_engine, upgrade_schema
 from worker.prepare import create_campaign
 from worker.trajectory_log import read_mcap_summary
 
@@ -27,19 +27,7 @@ FAST_SETTINGS = {
     "alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),
     "meco_velocity_fps": C.MECO_VELOCITY_NOMINAL_FPS,
 }
-SUMMARY = (
-    "status",
-    "end_reason",
-    "meco_time_s",
-    "injected_weight_lb",
-    "propellant_fraction",
-    "perigee_altitude_nmi",
-    "apogee_altitude_nmi",
-    "altitude_gd_ft",
-    "flight_path_i_deg",
-    "velocity_i_fps",
-    "in_target_box",
-)
+SUMMARY = ("status", *SUMMARY_COLUMNS)
 
 
 class Store:
