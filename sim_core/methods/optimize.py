@@ -51,10 +51,9 @@ from sim_core.models import constants as C
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables
 from sim_core.models.atmosphere import profile
-from sim_core.models.dynamics import N_MULT, N_STATE, atmosphere_at
+from sim_core.models.dynamics import N_MULT, N_STATE
 from sim_core.sim import flight, results
 from sim_core.sim.case import Case
-from sim_core.sim.rk4 import rk4_step
 
 ALPHA_BOUNDS_DEG = (-25.0, 50.0)
 MECO_VELOCITY_BOUNDS_FPS = (23000.0, 29000.0)
@@ -186,13 +185,9 @@ class TableProblem:
         atm = p[N_STATE + N_MULT : N_STATE + N_MULT + profile.N_PARAMETERS]
         bias = p[N_P - len(targets.NAMES) :]
         alpha, h = z[:N_ALPHA], z[N_ALPHA] * T_SCALE_S / self.n_steps
-
-        def f(xx: Any) -> Any:
-            return self.model.rhs(xx, alpha, mult, atmosphere_at(xx, atm))
-
         x = x0
         for _ in range(self.n_steps):
-            x = rk4_step(f, x, h)
+            x = self.model.rk4(x, alpha, h, mult, atm)
         g = ca.vertcat(targets.TARGETS(x) + bias, ca.norm_2(x[3:6])) / G_SCALE
         return {"z": z, "p": p, "x": x, "g": g}
 

@@ -58,7 +58,19 @@ class AeroTables:
         return h.hexdigest()[:16]
 
     def function(self) -> ca.Function:
-        """CasADi function (q [psf], Mach, alpha [deg]) -> (CD, CL, CM), tricubic spline."""
+        """CasADi SX function (q [psf], Mach, alpha [deg]) -> (CD, CL, CM), tricubic spline."""
+        f = _SX_FUNCTIONS.get(self.digest)
+        if f is None:
+            x = ca.SX.sym("x", 3)
+            f = ca.Function("aero_" + self.digest, [x], [self.function_mx()(x)])
+            _SX_FUNCTIONS[self.digest] = f
+        return f
+
+    def function_mx(self) -> ca.Function:
+        """The same spline as an MX function: called from an MX graph, its derivatives
+        evaluate each derivative spline once for all directions (an SX graph's call to the
+        spline is differentiated one direction at a time: 11 times the work in an NLP's
+        Hessian)."""
         return _interpolant(self)
 
     def coefficients(self, q_psf: Any, mach: Any, alpha_deg: Any) -> tuple[Any, Any, Any]:
@@ -68,6 +80,7 @@ class AeroTables:
 
 
 _INTERPOLANTS: dict[str, ca.Function] = {}
+_SX_FUNCTIONS: dict[str, ca.Function] = {}
 
 
 PAD_FAR = (10.0, 4.0, 3.0)  # far padding, in axis spans beyond each end (q, Mach, alpha)
@@ -117,10 +130,10 @@ def _fit(t: AeroTables) -> ca.Function:
     spline = ca.interpolant(
         "aero_spline_" + t.digest, "bspline", axes, values.tolist(), {"linear_solver": "csparse"}
     )  # direct fit: 30x faster
-    x = ca.SX.sym("x", 3)
+    x = ca.MX.sym("x", 3)
     lo = ca.DM([ax[0] for ax in axes])
     hi = ca.DM([ax[-1] for ax in axes])
-    return ca.Function("aero_" + t.digest, [x], [spline(ca.fmin(ca.fmax(x, lo), hi))])
+    return ca.Function("aero_mx_" + t.digest, [x], [spline(ca.fmin(ca.fmax(x, lo), hi))])
 
 
 def load_tables(path: str | Path) -> AeroTables:

@@ -127,6 +127,9 @@ def kinematics(x: Any, atm_values: Any) -> Kinematics:
 Steering = Callable[[Kinematics, Any], Any]
 """steering(kinematics, steering_parameters) -> angle of attack [rad]."""
 
+AeroLookup = Callable[[Any, Any, Any], tuple[Any, Any, Any]]
+"""aero(q [psf], Mach, alpha [deg]) -> (CD, CL, CM) before the case's multipliers."""
+
 
 @dataclass
 class Forces:
@@ -154,9 +157,18 @@ class Dynamics:
     def __init__(self, aero: AeroTables) -> None:
         self.aero = aero
 
-    def forces(self, x: Any, steering: Steering, sp: Any, mult: Any, atm_values: Any) -> Forces:
+    def forces(
+        self,
+        x: Any,
+        steering: Steering,
+        sp: Any,
+        mult: Any,
+        atm_values: Any,
+        aero: AeroLookup | None = None,
+    ) -> Forces:
         """All forces at state x under `steering` with parameters sp; mult: the case's
-        multipliers (MULTIPLIERS order), atm_values: the atmosphere at x (`atmosphere_at`)."""
+        multipliers (MULTIPLIERS order), atm_values: the atmosphere at x (`atmosphere_at`);
+        aero: the coefficient lookup (default: the tables' spline, inlined)."""
         k = kinematics(x, atm_values)
         k_t, k_d, k_l, k_m = mult[0], mult[1], mult[2], mult[3]
         alpha = steering(k, sp)
@@ -169,7 +181,7 @@ class Dynamics:
         atm = k.atmosphere
         q = 0.5 * atm.density_slug_ft3 * k.airspeed_fps**2
         mach = k.airspeed_fps / atm.speed_of_sound_fps
-        cd0, cl0, cm0 = self.aero.coefficients(q, mach, alpha / C.DEG)
+        cd0, cl0, cm0 = (aero or self.aero.coefficients)(q, mach, alpha / C.DEG)
         cd, cl, cm = k_d * cd0, k_l * cl0, k_m * cm0
         qs = q * C.AERO_REF_AREA_FT2
         v_hat = cg * k.horizontal + sg * k.up
@@ -202,7 +214,15 @@ class Dynamics:
             accel=accel,
         )
 
-    def xdot(self, x: Any, steering: Steering, sp: Any, mult: Any, atm_values: Any) -> Any:
+    def xdot(
+        self,
+        x: Any,
+        steering: Steering,
+        sp: Any,
+        mult: Any,
+        atm_values: Any,
+        aero: AeroLookup | None = None,
+    ) -> Any:
         """Time derivative of the state (thesis eq. 4.1 plus weight and time)."""
-        f = self.forces(x, steering, sp, mult, atm_values)
+        f = self.forces(x, steering, sp, mult, atm_values, aero)
         return ca.vertcat(x[3:6], f.accel, -f.weight_flow_lb_s, 1.0)

@@ -41,7 +41,7 @@ from sim_core.models.dynamics import (
     atmosphere_at,
 )
 from sim_core.sim import steering
-from sim_core.sim.rk4 import rk4_step
+from sim_core.sim.rk4 import STAGE_TIMES, rk4_staged, rk4_step
 
 CHUNK_STEPS = 128
 MECO_NEWTON_ITERATIONS = 3
@@ -185,6 +185,79 @@ class FlightModel:
             "rhs_" + self.name,
             [xs, sps, ms, ys],
             [self.dynamics.xdot(xs, self.law, sps, ms, ys)],
+        )
+
+    @cached_property
+    def rhs_ad(self) -> ca.Function:
+        """`rhs` for graphs that are differentiated (the RK4 step functions): SX up to the
+        aero lookup's inputs (q, Mach, alpha), the spline as one MX call, then SX from the
+        coefficients to x_dot. The same numbers, but its derivatives evaluate each
+        derivative spline once for all directions (`AeroTables.function_mx`; in `rhs` the
+        spline's call is differentiated one direction at a time): an NLP's Lagrangian
+        Hessian costs ~35% less. (`rhs` itself is ~15% faster to evaluate.)"""
+        xs, sps, ms, ys = self._sx_symbols()
+        lookup: dict[str, Any] = {"c": ca.SX.sym("c", 3)}
+
+        def aero(q: Any, mach: Any, alpha_deg: Any) -> tuple[Any, Any, Any]:
+            lookup["point"] = ca.vertcat(q, mach, alpha_deg)
+            c = lookup["c"]
+            return c[0], c[1], c[2]
+
+        xdot = self.dynamics.xdot(xs, self.law, sps, ms, ys, aero)
+        io = [xs, sps, ms, ys]
+        point = ca.Function("aero_point_" + self.name, io, [lookup["point"]])
+        given = ca.Function("xdot_" + self.name, [*io, lookup["c"]], [xdot])
+        x = ca.MX.sym("x", N_STATE)
+        sp = ca.MX.sym("sp", self.n_steer)
+        mult = ca.MX.sym("mult", N_MULT)
+        y = ca.MX.sym("atm_y", profile.N_CHANNELS)
+        coefficients = self.aero.function_mx()(point(x, sp, mult, y))
+        return ca.Function(
+            "rhs_ad_" + self.name, [x, sp, mult, y], [given(x, sp, mult, y, coefficients)]
+        )
+
+    @cached_property
+    def rk4(self) -> ca.Function:
+        """One plain RK4 step (x, sp, h, mult, atm) -> x(t + h), as one function: the NLPs
+        and guidance inner loops call it once per step, so their derivatives are the step's
+        own (generated once) called in a loop rather than the unrolled chain's (a C file
+        of several MB that gcc takes minutes on)."""
+        x = ca.MX.sym("x", N_STATE)
+        sp = ca.MX.sym("sp", self.n_steer)
+        h = ca.MX.sym("h")
+        mult = ca.MX.sym("mult", N_MULT)
+        atm = ca.MX.sym("atm", profile.N_PARAMETERS)
+
+        def f(xx: Any) -> Any:
+            return self.rhs_ad(xx, sp, mult, atmosphere_at(xx, atm))
+
+        return ca.Function(
+            "rk4_" + self.name,
+            [x, sp, h, mult, atm],
+            [rk4_step(f, x, h)],
+            ["x", "sp", "h", "mult", "atm"],
+            ["x_next"],
+        )
+
+    @cached_property
+    def rk4_staged(self) -> ca.Function:
+        """`rk4` with the steering parameters of each RK4 stage: (x, sp (n_steer x 4), h,
+        mult, atm) -> x(t + h) (pc-optimal's pitch law, sampled at the stages' times)."""
+        x = ca.MX.sym("x", N_STATE)
+        sp = ca.MX.sym("sp", self.n_steer, len(STAGE_TIMES))
+        h = ca.MX.sym("h")
+        mult = ca.MX.sym("mult", N_MULT)
+        atm = ca.MX.sym("atm", profile.N_PARAMETERS)
+
+        def f(xx: Any, stage: int) -> Any:
+            return self.rhs_ad(xx, sp[:, stage], mult, atmosphere_at(xx, atm))
+
+        return ca.Function(
+            "rk4_staged_" + self.name,
+            [x, sp, h, mult, atm],
+            [rk4_staged(f, x, h)],
+            ["x", "sp", "h", "mult", "atm"],
+            ["x_next"],
         )
 
     @cached_property
