@@ -149,7 +149,7 @@ class InnerLoop:
         u = ca.MX.sym("u", N_Z)
         p = ca.MX.sym("p", N_STATE + 2 + N_Z)
         _, xe = self._sequence(
-            p[:N_STATE], p[N_STATE], p[N_STATE + 1], u * Z_SCALE, *self._nominal(), []
+            p[:N_STATE], p[N_STATE], p[N_STATE + 1], u * Z_SCALE, *self._nominal(), [], nlp=True
         )
         res = (targets.TARGETS(xe)[:N_TARGETED] - TARGET_VALUES) / RESIDUAL_SCALE
         return u, p, res, xe
@@ -163,16 +163,29 @@ class InnerLoop:
         return {"x": u, "p": p, "f": -xe[WEIGHT] / W_SCALE_LB, "g": res}
 
     def _sequence(
-        self, x: Any, theta0: Any, dtg: Any, z: Any, mult: Any, atm: Any, nodes: list[Any]
+        self,
+        x: Any,
+        theta0: Any,
+        dtg: Any,
+        z: Any,
+        mult: Any,
+        atm: Any,
+        nodes: list[Any],
+        nlp: bool = False,
     ) -> tuple[Any, Any]:
-        """(state after segment 2, end state) of the event sequence; appends every RK4 node."""
+        """(state after segment 2, end state) of the event sequence; appends every RK4 node.
+        `nlp`: through the RK4 step function (`FlightModel.rk4`: an NLP's Hessian of it is
+        small C), else the steps inlined (prediction and its Jacobian: ~7% faster)."""
 
         def seg(xs: Any, pitch: Any, duration: Any, n: int) -> Any:
             def f(xx: Any) -> Any:
                 return self.model.rhs(xx, pitch, mult, atmosphere_at(xx, atm))
 
             for _ in range(n):
-                xs = rk4_step(f, xs, duration / n)
+                if nlp:
+                    xs = self.model.rk4(xs, pitch, duration / n, mult, atm)
+                else:
+                    xs = rk4_step(f, xs, duration / n)
                 nodes.append(xs)
             return xs
 
