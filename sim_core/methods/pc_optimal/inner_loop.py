@@ -25,7 +25,7 @@ infeasibility there ("Infeasible_Problem_Detected"); such a guess is first biase
 until it predicts the ascending side (`ascending_guess`).
 """
 
-from functools import cache
+from functools import cache, cached_property
 from typing import Any, NamedTuple
 
 import casadi as ca
@@ -46,9 +46,10 @@ from sim_core.methods.pc.sequence import (
 from sim_core.models import constants as C
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables
-from sim_core.models.dynamics import N_MULT, N_STATE, atmosphere_at
+from sim_core.models.dynamics import N_MULT, N_STATE
 from sim_core.sim import flight
 from sim_core.sim.case import Case
+from sim_core.sim.rk4 import STAGE_TIMES
 
 OPT_N_NODES = 6
 OPT_N_STEPS = 40  # RK4 steps of T / OPT_N_STEPS, a multiple of OPT_N_NODES - 1
@@ -63,7 +64,6 @@ OPT_IPOPT_MAX_ITERATIONS = 200
 # the nodes (0, 56, 111, 167, 222, 278 s)
 OPT_NOMINAL_GUESS_DEG = (37.7, 34.3, 25.5, 14.7, 0.5, -8.0)
 OPT_NOMINAL_GUESS_T_S = 278.0
-RK4_STAGES = (0.0, 0.5, 0.5, 1.0)
 OPT_WARM_OPTIONS: dict[str, object] = {
     "ipopt.warm_start_init_point": "yes",
     "ipopt.warm_start_bound_push": 1e-6,
@@ -87,9 +87,9 @@ _FPA = 3
 def _stage_weights(n_steps: int, n_nodes: int) -> np.ndarray:
     """Weights (n_steps, 4 stages, n_nodes) of the node values in the pitch at each RK4 stage
     of a piecewise-linear law over [0, T] sampled at RK4 steps of T / n_steps."""
-    w = np.zeros((n_steps, len(RK4_STAGES), n_nodes))
+    w = np.zeros((n_steps, len(STAGE_TIMES), n_nodes))
     for j in range(n_steps):
-        for k, c in enumerate(RK4_STAGES):
+        for k, c in enumerate(STAGE_TIMES):
             s = (j + c) / n_steps * (n_nodes - 1)
             i = min(int(s), n_nodes - 2)
             w[j, k, i] = i + 1 - s
@@ -133,36 +133,8 @@ class OptimalInnerLoop:
 
     def __init__(self, aero: AeroTables | None) -> None:
         self.model = flight.pitch_model(aero)
-        nominal = Case().parameters()
-        mult = ca.DM(nominal[:N_MULT])
-        atm = ca.DM(nominal[N_MULT:].tolist())
-        n_u = OPT_N_NODES + 1
-        u = ca.MX.sym("u", n_u)
-        p = ca.MX.sym("p", N_STATE + 3 + n_u)
-        x0, pa, pb, dtg = p[:N_STATE], p[N_STATE], p[N_STATE + 1], p[N_STATE + 2]
-        nodes = u[:OPT_N_NODES] * PITCH_SCALE_RAD
-        T = u[OPT_N_NODES] * self.T_SCALE_S
-
-        def f(xx: Any, pitch: Any) -> Any:
-            return self.model.rhs(xx, pitch, mult, atmosphere_at(xx, atm))
-
-        def rk4_varying(xx: Any, h: Any, pitches: list[Any]) -> Any:
-            k1 = f(xx, pitches[0])
-            k2 = f(xx + 0.5 * h * k1, pitches[1])
-            k3 = f(xx + 0.5 * h * k2, pitches[2])
-            k4 = f(xx + h * k3, pitches[3])
-            return xx + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-
-        x = x0
-        for j in range(N_SEG1):
-            stages = [pa + (pb - pa) * (j + c) / N_SEG1 for c in RK4_STAGES]
-            x = rk4_varying(x, dtg / N_SEG1, stages)
-        w = _stage_weights(OPT_N_STEPS, OPT_N_NODES)
-        for j in range(OPT_N_STEPS):
-            stages = [ca.dot(ca.DM(w[j, k]), nodes) for k in range(len(RK4_STAGES))]
-            x = rk4_varying(x, T / OPT_N_STEPS, stages)
-        g = targets.TARGETS(x)
-        self.end = codegen.compiled(ca.Function("pco_end", [u, p], [x, g]))
+        key = self.model.key  # with sim_core's code, what determines the compiled functions
+        self.end = codegen.compiled_function("pco_end", self._end_fn, key)
         lo = np.array(targets.LOWER)
         hi = np.array(targets.UPPER)
         half = 0.5 * (hi - lo)
@@ -175,16 +147,49 @@ class OptimalInnerLoop:
             acceptable_tol=1e-3,
             acceptable_obj_change_tol=1e-7,
         )
-        nlp = {"x": u, "p": p, "f": -x[WEIGHT] / W_SCALE_LB, "g": g / OPT_G_SCALE}
-        self.solver, _ = codegen.compiled_nlpsol("pco_optimum", nlp, opts)
+        self.solver, _ = codegen.compiled_nlpsol("pco_optimum", self._nlp, opts, key)
         # warm-started variant: the previous interval's multipliers (primal-dual warm start)
-        self.warm_solver, _ = codegen.compiled_nlpsol("pco_optimum", nlp, opts | OPT_WARM_OPTIONS)
+        self.warm_solver, _ = codegen.compiled_nlpsol(
+            "pco_optimum", self._nlp, opts | OPT_WARM_OPTIONS, key
+        )
         # the solver's compiled derivatives, for the Newton re-targeting
         self.jac_g = self.solver.get_function("nlp_jac_g")  # (u, p) -> (g, dg/du)
         self.grad_f = self.solver.get_function("nlp_grad_f")  # (u, p) -> (f, df/du)
         self.hess_l = self.solver.get_function("nlp_hess_l")  # (u, p, lam_f, lam_g) -> triu
         self.lam_g: np.ndarray | None = None  # multipliers of the last optimum (or Newton)
         self.hessian: np.ndarray | None = None  # Lagrangian Hessian at the last IPOPT optimum
+
+    @cached_property
+    def _graph(self) -> tuple[Any, Any, Any, Any]:
+        """(u, p, end state, TARGETS of it) as MX (built only when a library is missing): the
+        law flown by the staged RK4 step function (`FlightModel.rk4_staged`)."""
+        nominal = Case().parameters()
+        mult = ca.DM(nominal[:N_MULT])
+        atm = ca.DM(nominal[N_MULT:].tolist())
+        n_u = OPT_N_NODES + 1
+        u = ca.MX.sym("u", n_u)
+        p = ca.MX.sym("p", N_STATE + 3 + n_u)
+        x0, pa, pb, dtg = p[:N_STATE], p[N_STATE], p[N_STATE + 1], p[N_STATE + 2]
+        nodes = u[:OPT_N_NODES] * PITCH_SCALE_RAD
+        T = u[OPT_N_NODES] * self.T_SCALE_S
+        step = self.model.rk4_staged
+        x = x0
+        for j in range(N_SEG1):
+            stages = [pa + (pb - pa) * (j + c) / N_SEG1 for c in STAGE_TIMES]
+            x = step(x, ca.horzcat(*stages), dtg / N_SEG1, mult, atm)
+        w = _stage_weights(OPT_N_STEPS, OPT_N_NODES)
+        for j in range(OPT_N_STEPS):
+            stages = [ca.dot(ca.DM(w[j, k]), nodes) for k in range(len(STAGE_TIMES))]
+            x = step(x, ca.horzcat(*stages), T / OPT_N_STEPS, mult, atm)
+        return u, p, x, targets.TARGETS(x)
+
+    def _end_fn(self) -> ca.Function:
+        u, p, x, g = self._graph
+        return ca.Function("pco_end", [u, p], [x, g])
+
+    def _nlp(self) -> dict[str, Any]:
+        u, p, x, g = self._graph
+        return {"x": u, "p": p, "f": -x[WEIGHT] / W_SCALE_LB, "g": g / OPT_G_SCALE}
 
     def scaled(self, law: np.ndarray) -> np.ndarray:
         """The NLP variables u of a law (nodes [rad], T [s])."""

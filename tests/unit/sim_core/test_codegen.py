@@ -104,3 +104,15 @@ def test_sources_digest_covers_code_and_tables_not_nn_models(tmp_path, monkeypat
     changed = digest()
     (tmp_path / "dynamics.py").write_text("x = 2\n")
     assert digest() != changed
+
+
+def test_warm_pc_optimal_inner_loop_builds_no_graph():
+    """pc-optimal's libraries are keyed like the others': a process whose libraries are
+    cached builds no graph and generates no C (issue 12; they were keyed by their C)."""
+    from sim_core.methods import pc_optimal
+
+    pc_optimal.optimal_inner_loop()  # builds what is missing (nothing after `ascent build`)
+    codegen._LOADED.clear()  # as a new process
+    il = pc_optimal.OptimalInnerLoop(None)
+    assert "_graph" not in il.__dict__
+    assert il.end.class_name() == "External"
