@@ -8,11 +8,10 @@ generating any C. `build()` (the CasADi functions to put in the library) is call
 build it. The library lives under the cache directory (ASCENT_CACHE_DIR, default
 ~/.cache/ascent); a file that does not load (corrupt, truncated) is rebuilt.
 
-`compiled(fn)` is the older path, keyed by a hash of fn's generated source (so every process
-generates the C to find its library). Without a working C compiler (or with
-ASCENT_NO_COMPILE=1) both return the function itself, which CasADi's virtual machine runs
-~10-50x slower. Concurrent processes are safe: one builds a library (a lock file beside it)
-to a private temporary name and renames; the others wait and load it.
+Without a working C compiler (or with ASCENT_NO_COMPILE=1) it returns build()'s function
+itself, which CasADi's virtual machine runs ~10-50x slower. Concurrent processes are safe:
+one builds a library (a lock file beside it) to a private temporary name and renames; the
+others wait and load it.
 `worker.build.build_all` builds every library ahead of use (`ascent build`).
 """
 
@@ -224,27 +223,6 @@ def _first(fns: ca.Function | Sequence[ca.Function]) -> ca.Function:
     return fns if isinstance(fns, ca.Function) else fns[0]
 
 
-def compiled(fn: ca.Function, extra: tuple[ca.Function, ...] = ()) -> ca.Function:
-    """fn compiled to native code (cached), or fn itself if no compiler works.
-
-    Keyed by fn's generated source (so this process generates it); prefer
-    `compiled_function`. `extra` functions go into the same library; CasADi's naming
-    convention makes them fn's derivatives (e.g. `fn.reverse(1)`, named adj1_<fn>).
-    """
-    if compiler() is None:
-        return fn
-    return compiled_function(fn.name(), lambda: (fn, *extra), source_digest((fn, *extra)))
-
-
-def source_digest(fns: Sequence[ca.Function]) -> str:
-    """SHA-256 of the C source CasADi generates for fns."""
-    with tempfile.TemporaryDirectory() as tmp:
-        cgen = ca.CodeGenerator(fns[0].name() + ".c", {"with_header": False})
-        for g in fns:
-            cgen.add(g)
-        return hashlib.sha256(Path(cgen.generate(tmp + os.sep)).read_bytes()).hexdigest()
-
-
 class LazyFunction:
     """A function built on its first call (e.g. one evaluated once per process)."""
 
@@ -262,7 +240,7 @@ NlpBuilder = Callable[[], dict[str, Any]]
 
 
 def compiled_nlpsol(
-    name: str, nlp: dict[str, Any] | NlpBuilder, opts: dict[str, Any], key: str = ""
+    name: str, nlp: NlpBuilder, opts: dict[str, Any], key: str = ""
 ) -> tuple[ca.Function, Any]:
     """IPOPT on compiled code: the NLP's f/g (with its reverse derivative), gradient,
     constraint Jacobian and Lagrangian Hessian as C (`compiled_function`), ~6x faster than
@@ -270,15 +248,15 @@ def compiled_nlpsol(
     (x, p, lam_f, lam_g) -> (f, g, grad_x, grad_p), evaluated by the virtual machine (it
     serves once per process: not worth a library).
 
-    `nlp`: the NLP dict, or (better) a function returning it, called only if a library is
-    missing: a warm process then builds no graph. The libraries are named `name`_fg,
+    `nlp`: a function returning the NLP dict, called only if a library is missing: a warm
+    process builds no graph and generates no C. The libraries are named `name`_fg,
     `name`_grad_f, `name`_jac_g, `name`_hess_l and keyed by `key` (what else determines the
     NLP, e.g. an aero digest)."""
     made: dict[str, Any] = {}
 
     def nlp_dict() -> dict[str, Any]:
         if "nlp" not in made:
-            made["nlp"] = nlp() if callable(nlp) else nlp
+            made["nlp"] = nlp()
         return made["nlp"]
 
     def base() -> ca.Function:
@@ -301,8 +279,6 @@ def compiled_nlpsol(
             f"{name}_{part}", lambda: base().get_function(fn_name), key, fn_name
         )
 
-    if not callable(nlp) and not key:  # a graph already built: key it by its source
-        key = source_digest(fg())
     fg_c = compiled_function(name + "_fg", fg, key)
     parts = {"grad_f": derived("grad_f"), "jac_g": derived("jac_g"), "hess_lag": derived("hess_l")}
     solver = ca.nlpsol(name + "_c", "ipopt", fg_c, opts | parts | {"calc_lam_p": False})

@@ -171,26 +171,32 @@ def _iterate() -> ca.Function:
     """ITERATIONS_PER_CALL PEG iterations, compiled: one input vector (x (8), vgo, rd, rp,
     r_mid (3 each), vehicle (3), target (3)) -> one output vector (_OUTPUTS of the last
     iteration, in order): one vector each way keeps the Python call overhead small."""
+    return codegen.compiled_function("peg_iterate", _iterate_fn)
+
+
+def _iterate_fn() -> ca.Function:
     p = ca.SX.sym("p", 8 + 12 + 6)
     x, veh, tgt = p[0:8], p[20:23], p[23:26]
     out = {"vgo": p[8:11], "rd": p[11:14], "rp": p[14:17], "r_mid": p[17:20]}
     for _ in range(ITERATIONS_PER_CALL):
         out = _iteration(x, out["vgo"], out["rd"], out["rp"], out["r_mid"], veh, tgt)
-    return codegen.compiled(
-        ca.Function("peg_iterate", [p], [ca.vertcat(*[out[k] for k, _ in _OUTPUTS])])
-    )
+    return ca.Function("peg_iterate", [p], [ca.vertcat(*[out[k] for k, _ in _OUTPUTS])])
 
 
 @cache
 def _navigation() -> ca.Function:
     """(x, x_prev, dt_up [s]) -> (thrust velocity sensed since x_prev [ft/s] (trapezoidal
     gravity), unit geodetic up at r + v dt_up, geodetic altitude [ft]), as one vector."""
+    return codegen.compiled_function("peg_navigation", _navigation_fn)
+
+
+def _navigation_fn() -> ca.Function:
     p = ca.SX.sym("p", 17)
     x, xp, dt = p[0:8], p[8:16], p[16]
     g = 0.5 * (gravity.acceleration(x[0:3]) + gravity.acceleration(xp[0:3]))
     dv = x[3:6] - xp[3:6] - (x[7] - xp[7]) * g
     h, up = _geodetic_sx(x[0:3] + x[3:6] * dt)
-    return codegen.compiled(ca.Function("peg_navigation", [p], [ca.vertcat(dv, up, h)]))
+    return ca.Function("peg_navigation", [p], [ca.vertcat(dv, up, h)])
 
 
 def navigation(
