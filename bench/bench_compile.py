@@ -2,19 +2,34 @@
 
     python -m bench.bench_compile                 # warm start of `ascent fly --json`, per-call
     python -m bench.bench_compile --cold          # + `ascent build` into an empty cache
-    python -m bench.bench_compile --alternatives  # + the table NLP's chain built other ways
+    python -m bench.bench_compile --cold-each     # + each library built alone: CPU per library
+    python -m bench.bench_compile --alternatives  # + the table NLP built other ways
 
 --cold builds everything a campaign can need (`ascent build`, 2 jobs) into an empty temporary
-ASCENT_CACHE_DIR and prints the total and each library's time. --alternatives builds the table
-NLP (thesis 4.1) three ways into a temporary directory and prints, per way, the C size, the
-compiler's CPU time and each derivative's time per call, and one nominal solve:
-`unrolled` (what sim_core does: the RK4 steps unrolled in the MX graph), `mapaccum` (the step
-as one function mapped over the steps), `external-step` (the step compiled once with its
-derivatives, called from the NLP graph as an external). CPU times are the honest figures on a
-shared machine; wall times are printed beside them.
+ASCENT_CACHE_DIR and prints the total wall and CPU time and each library's wall time, with the
+load average before and after (the machine is shared: CPU times are the honest figures).
+--cold-each builds each library alone, one after the other, into another empty directory and
+prints its CPU time (compiler included), then the wall time two idle cores would take for the
+lot (the libraries' CPU times scheduled on 2 cores in `ascent build`'s order, plus the probe).
+
+--alternatives builds the table NLP (thesis 4.1, one RK4 step of ~10 s per step) several ways
+into a temporary directory and prints, per way, each library's C size and compiler CPU, the
+derivatives' CPU time per call and one solve from a perturbed nominal:
+
+- `step` (what sim_core does): one RK4 step function (`FlightModel.rk4`) called once per step,
+  the right-hand side with the aero spline as one MX call (`FlightModel.rhs`);
+- `unrolled`: the RK4 stages written out in the NLP's graph, the right-hand side one SX
+  function that calls the spline (sim_core before issue 12: minutes of gcc per Hessian);
+- `step-sx-spline`: the step function around that SX right-hand side;
+- `unrolled-mx-spline`: the stages written out, around sim_core's right-hand side;
+- `mapaccum`: sim_core's step function `mapaccum`ed over the steps;
+- `multiple-shooting`: every step's state a variable, sim_core's step `map`ped (C sizes only: its
+  Jacobian and Hessian come to tens of MB of C).
 """
 
 import argparse
+import heapq
+import json
 import os
 import statistics
 import subprocess
@@ -25,28 +40,66 @@ from pathlib import Path
 from typing import Any
 
 ASCENT = [sys.executable, "-m", "service.cli"]
+WAYS = ("step", "unrolled", "step-sx-spline", "unrolled-mx-spline", "mapaccum", "multiple-shooting")
 
 
-def _cpu_run(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float, str]:
-    """(wall [s], CPU of the child [s], stderr) of one command."""
-    t0, c0 = time.perf_counter(), os.times()
+def _children_cpu() -> float:
+    t = os.times()
+    return t.children_user + t.children_system
+
+
+def _cpu_run(
+    cmd: list[str], env: dict[str, str] | None = None
+) -> tuple[float, float, subprocess.CompletedProcess[str]]:
+    """(wall [s], CPU of the child and its children [s], its outcome) of one command."""
+    t0, c0 = time.perf_counter(), _children_cpu()
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True)
-    c1 = os.times()
-    cpu = (c1.children_user - c0.children_user) + (c1.children_system - c0.children_system)
-    return time.perf_counter() - t0, cpu, out.stderr
+    return time.perf_counter() - t0, _children_cpu() - c0, out
+
+
+def _load() -> str:
+    return "load average " + ", ".join(f"{x:.1f}" for x in os.getloadavg())
 
 
 def cold_build() -> None:
     with tempfile.TemporaryDirectory(prefix="ascent_cold_") as cache:
         env = os.environ | {"ASCENT_CACHE_DIR": cache}
-        print(f"cold build: ascent build --jobs 2 into {cache}")
-        wall, cpu, err = _cpu_run([*ASCENT, "build", "--jobs", "2"], env)
-        for line in err.splitlines():
+        print(f"cold build: ascent build --jobs 2 into {cache} ({_load()})")
+        wall, cpu, out = _cpu_run([*ASCENT, "build", "--jobs", "2"], env)
+        for line in out.stderr.splitlines():
             print("  " + line)
         size = sum(p.stat().st_size for p in Path(cache).glob("*.so")) / 1e6
         print(
             f"cold build total: {wall:.1f} s wall, {cpu:.1f} s CPU (all processes), "
-            f"{size:.1f} MB of libraries"
+            f"{size:.1f} MB of libraries ({_load()})"
+        )
+
+
+def cold_each(jobs: int = 2) -> None:
+    """Each missing library built alone (its CPU time), then the 2-core schedule of them."""
+    with tempfile.TemporaryDirectory(prefix="ascent_each_") as cache:
+        env = os.environ | {"ASCENT_CACHE_DIR": cache}
+        probe = "import worker.build as b, json; print(json.dumps(b.probe()))"
+        wall, probe_cpu, out = _cpu_run([sys.executable, "-c", probe], env)
+        todo: dict[str, str] = json.loads(out.stdout.splitlines()[-1])
+        print(f"each library alone into {cache}: {len(todo)} libraries ({_load()})")
+        print(f"  probe: {probe_cpu:.1f} s CPU, {wall:.1f} s wall")
+        cpu: dict[str, float] = {}
+        for name, method in todo.items():
+            code = f"import worker.build as b; print(b._build_one({name!r}, {method!r}).status)"
+            w, c, _ = _cpu_run([sys.executable, "-c", code], env)
+            cpu[name] = c
+            print(f"  {name:30s} {c:6.1f} s CPU {w:6.1f} s wall", flush=True)
+        # ascent build's order (worker.build.build_all): Hessians, then Jacobians, then the rest
+        order = sorted(todo, key=lambda n: (not n.endswith("_hess_l"), not n.endswith("_jac_g")))
+        ends = [0.0] * jobs
+        for name in order:
+            heapq.heappush(ends, heapq.heappop(ends) + cpu[name])
+        total = sum(cpu.values())
+        print(
+            f"  all: {total:.1f} s CPU; on {jobs} idle cores about {probe_cpu + max(ends):.0f} s "
+            f"wall (probe + the libraries scheduled in build order); longest "
+            f"{max(cpu, key=cpu.__getitem__)} {max(cpu.values()):.1f} s"
         )
 
 
@@ -71,6 +124,14 @@ def _per_call(fn: Any, *args: Any, n: int = 20) -> float:
     return (time.process_time() - t0) / n
 
 
+def _stats_line(st: dict[str, Any]) -> str:
+    parts = []
+    for k in ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l"):
+        if st.get("n_call_" + k):
+            parts.append(f"{k[4:]} {st['t_proc_' + k] / st['n_call_' + k] * 1e3:.2f} ms")
+    return ", ".join(parts)
+
+
 def per_call() -> None:
     import numpy as np
 
@@ -88,9 +149,10 @@ def per_call() -> None:
     prob = optimize.problem()
     nom = optimize.nominal_optimum()
     t = _per_call(prob.solve, "optimize", nom.z + 0.01, nom.p, prob.bounds(), n=3)
+    st = prob.optimizer.stats()
     print(
         f"per call (CPU): table NLP solve from a perturbed nominal {t:.3f} s "
-        f"({prob.optimizer.stats()['iter_count']} iterations)"
+        f"({st['iter_count']} iterations; per call: {_stats_line(st)})"
     )
     il = pc.inner_loop()
     sol = pc.nominal_solution()
@@ -102,8 +164,8 @@ def per_call() -> None:
 # --- the alternatives -------------------------------------------------------------------------
 
 
-def _table_nlp(way: str, lib_dir: str) -> tuple[dict[str, Any], list[str]]:
-    """The table NLP's dict built `way`; with external-step: the compiled step's files."""
+def _table_nlp(way: str) -> dict[str, Any]:
+    """The table NLP's dict built `way`."""
     import casadi as ca
 
     from sim_core.methods import optimize
@@ -121,36 +183,37 @@ def _table_nlp(way: str, lib_dir: str) -> tuple[dict[str, Any], list[str]]:
     x0, mult = p[:N_STATE], p[N_STATE : N_STATE + N_MULT]
     atm = p[N_STATE + N_MULT : N_STATE + N_MULT + profile.N_PARAMETERS]
     alpha, h = z[: optimize.N_ALPHA], z[optimize.N_ALPHA] * optimize.T_SCALE_S / n
-    xs, sps, hs = ca.MX.sym("x", N_STATE), ca.MX.sym("sp", optimize.N_ALPHA), ca.MX.sym("h")
-    ms, ats = ca.MX.sym("m", N_MULT), ca.MX.sym("a", profile.N_PARAMETERS)
+    # one SX function calling the spline (`rhs`), or the spline as one MX call (`rhs_ad`)
+    rhs = model.rhs if way in ("unrolled", "step-sx-spline") else model.rhs_ad
+    xm, spm, hm = ca.MX.sym("x", N_STATE), ca.MX.sym("sp", optimize.N_ALPHA), ca.MX.sym("h")
+    mm, am = ca.MX.sym("m", N_MULT), ca.MX.sym("a", profile.N_PARAMETERS)
 
     def f(xx: Any) -> Any:
-        return model.rhs(xx, sps, ms, atmosphere_at(xx, ats))
+        return rhs(xx, spm, mm, atmosphere_at(xx, am))
 
-    step = ca.Function("rk4_step", [xs, sps, hs, ms, ats], [rk4_step(f, xs, hs)])
-    files: list[str] = []
-    if way == "unrolled":
-        return {
-            "x": z,
-            "p": p,
-            "f": -prob._graph["x"][6] / optimize.W_SCALE_LB,
-            "g": prob._graph["g"],
-        }, files
-    if way == "mapaccum":
-        x = step.mapaccum("chain", n)(x0, alpha, h, mult, atm)[:, -1]
-    else:  # external-step: the step and the derivatives CasADi asks for, one library
-        fns = [step, step.jacobian(), step.reverse(1), step.reverse(1).jacobian()]
-        lib, cpu, size = _compile(fns, lib_dir, "rk4_step")
-        files.append(f"  external step library: {size / 1e3:.0f} kB of C, cc {cpu:.1f} s CPU")
-        ext = ca.external("rk4_step", lib)
+    step = ca.Function("rk4_alt", [xm, spm, hm, mm, am], [rk4_step(f, xm, hm)])
+    if way in ("unrolled", "unrolled-mx-spline"):
         x = x0
         for _ in range(n):
-            x = ext(x, alpha, h, mult, atm)
+            x = rk4_step(lambda xx: rhs(xx, alpha, mult, atmosphere_at(xx, atm)), x, h)
+    elif way in ("step", "step-sx-spline"):
+        x = x0
+        for _ in range(n):
+            x = (model.rk4 if way == "step" else step)(x, alpha, h, mult, atm)
+    elif way == "mapaccum":
+        x = model.rk4.mapaccum("chain", n)(x0, alpha, h, mult, atm)[:, -1]
+    else:  # multiple shooting: the states after each step are variables, the defects = 0
+        xk = ca.MX.sym("xk", N_STATE, n)
+        nxt = model.rk4.map(n)(ca.horzcat(x0, xk[:, :-1]), alpha, h, mult, atm)
+        x = xk[:, -1]
     g = ca.vertcat(targets.TARGETS(x) + p[optimize.N_P - 4 :], ca.norm_2(x[3:6]))
-    return {"x": z, "p": p, "f": -x[6] / optimize.W_SCALE_LB, "g": g / optimize.G_SCALE}, files
+    nlp = {"x": z, "p": p, "f": -x[6] / optimize.W_SCALE_LB, "g": g / optimize.G_SCALE}
+    if way == "multiple-shooting":
+        nlp |= {"x": ca.vertcat(z, ca.vec(xk)), "g": ca.vertcat(nlp["g"], ca.vec(nxt - xk))}
+    return nlp
 
 
-def _compile(fns: list[Any], lib_dir: str, name: str) -> tuple[str, float, int]:
+def _compile(fns: list[Any], lib_dir: str, name: str, build: bool) -> tuple[str, float, int]:
     """(library path, compiler CPU [s], C size [bytes]) of fns, at sim_core's flags."""
     import casadi as ca
 
@@ -161,14 +224,15 @@ def _compile(fns: list[Any], lib_dir: str, name: str) -> tuple[str, float, int]:
         cg.add(fn)
     src = cg.generate(lib_dir + os.sep)
     size = os.path.getsize(src)
+    if not build:
+        return "", 0.0, size
     flags = list(codegen.CFLAGS)
     if size > codegen.BIG_SOURCE_BYTES:
         flags[0] = "-O1"
     lib = os.path.join(lib_dir, name + ".so")
-    c0 = os.times()
+    c0 = _children_cpu()
     subprocess.run([codegen.compiler() or "cc", *flags, src, "-o", lib, "-lm"], check=True)
-    c1 = os.times()
-    return lib, c1.children_user - c0.children_user + c1.children_system - c0.children_system, size
+    return lib, _children_cpu() - c0, size
 
 
 def alternatives(ways: list[str]) -> None:
@@ -180,10 +244,9 @@ def alternatives(ways: list[str]) -> None:
     nom = optimize.nominal_optimum()
     for way in ways:
         with tempfile.TemporaryDirectory() as lib_dir:
-            print(f"table NLP, {way}:")
-            nlp, lines = _table_nlp(way, lib_dir)
-            for line in lines:
-                print(line)
+            print(f"table NLP, {way} ({_load()}):", flush=True)
+            nlp = _table_nlp(way)
+            build = way != "multiple-shooting"
             base = ca.nlpsol("alt", "ipopt", nlp, prob.opts)
             fg = ca.Function(
                 "alt_fg", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"]
@@ -196,10 +259,17 @@ def alternatives(ways: list[str]) -> None:
                 ("jac_g", [base.get_function("nlp_jac_g")]),
                 ("hess_lag", [base.get_function("nlp_hess_l")]),
             ):
-                lib, cpu, size = _compile(fns, lib_dir, fns[0].name())
+                lib, cpu, size = _compile(fns, lib_dir, fns[0].name(), build)
                 total += cpu
-                parts[key] = ca.external(fns[0].name(), lib)
-                print(f"  {fns[0].name():12s} {size / 1e3:7.0f} kB of C, cc {cpu:6.1f} s CPU")
+                if build:
+                    parts[key] = ca.external(fns[0].name(), lib)
+                print(
+                    f"  {fns[0].name():12s} {size / 1e3:7.0f} kB of C"
+                    + (f", cc {cpu:6.1f} s CPU" if build else ""),
+                    flush=True,
+                )
+            if not build:
+                continue
             print(f"  compiler CPU, the 4 libraries: {total:.1f} s")
             fg_c = parts.pop("fg")
             solver = ca.nlpsol("alt_c", "ipopt", fg_c, prob.opts | parts | {"calc_lam_p": False})
@@ -212,34 +282,33 @@ def alternatives(ways: list[str]) -> None:
             w = -float(sol["f"]) * optimize.W_SCALE_LB
             print(
                 f"  solve from a perturbed nominal: {st['return_status']}, "
-                f"{st['iter_count']} it, {t:.3f} s CPU, W {w:.3f} lb "
-                f"(nominal optimum {nom.weight_lb:.3f} lb)"
+                f"{st['iter_count']} it, {t:.3f} s CPU, W {w:.4f} lb "
+                f"(nominal optimum {nom.weight_lb:.4f} lb); per call: {_stats_line(st)}"
             )
-            for k in ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l"):
-                if st.get("n_call_" + k):
-                    per = st["t_wall_" + k] / st["n_call_" + k] * 1e3
-                    print(f"    {k:11s} {per:7.2f} ms per call (wall)")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cold", action="store_true", help="also time a cold `ascent build`")
+    ap.add_argument("--cold-each", action="store_true", help="also build each library alone")
     ap.add_argument(
         "--alternatives",
         nargs="*",
         metavar="WAY",
-        help="also build the table NLP these ways (default: all three)",
+        choices=WAYS,
+        help=f"also build the table NLP these ways (default: all of {', '.join(WAYS)})",
     )
     ap.add_argument("--calls", type=int, default=5, help="warm `ascent fly` calls")
     args = ap.parse_args()
-    load = os.getloadavg()[0]
-    print(f"load average {load:.1f} on {os.cpu_count()} cores (a loaded machine: see CPU times)")
+    print(f"{_load()} on {os.cpu_count()} cores (a loaded machine: see CPU times)")
     if args.cold:
         cold_build()
+    if args.cold_each:
+        cold_each()
     warm_start(args.calls)
     per_call()
     if args.alternatives is not None:
-        alternatives(args.alternatives or ["unrolled", "mapaccum", "external-step"])
+        alternatives(args.alternatives or list(WAYS))
 
 
 if __name__ == "__main__":
