@@ -240,7 +240,11 @@ NlpBuilder = Callable[[], dict[str, Any]]
 
 
 def compiled_nlpsol(
-    name: str, nlp: NlpBuilder, opts: dict[str, Any], key: str = ""
+    name: str,
+    nlp: NlpBuilder,
+    opts: dict[str, Any],
+    key: str = "",
+    hess_nlp: NlpBuilder | None = None,
 ) -> tuple[ca.Function, Any]:
     """IPOPT on compiled code: the NLP's f/g (with its reverse derivative), gradient,
     constraint Jacobian and Lagrangian Hessian as C (`compiled_function`), ~6x faster than
@@ -251,7 +255,9 @@ def compiled_nlpsol(
     `nlp`: a function returning the NLP dict, called only if a library is missing: a warm
     process builds no graph and generates no C. The libraries are named `name`_fg,
     `name`_grad_f, `name`_jac_g, `name`_hess_l and keyed by `key` (what else determines the
-    NLP, e.g. an aero digest)."""
+    NLP, e.g. an aero digest). `hess_nlp`: the same NLP built another way, for its Lagrangian
+    Hessian only (through a step function, whose second derivatives are small C, while the
+    first derivatives keep the graph they are bit for bit from)."""
     made: dict[str, Any] = {}
 
     def nlp_dict() -> dict[str, Any]:
@@ -273,13 +279,24 @@ def compiled_nlpsol(
         f = ca.Function(name + "_fg", [d["x"], d["p"]], [d["f"], d["g"]], ["x", "p"], ["f", "g"])
         return f, f.reverse(1)
 
-    def derived(part: str) -> ca.Function:
+    def hess_base() -> ca.Function:
+        if hess_nlp is None:
+            return base()
+        if "hess" not in made:
+            made["hess"] = ca.nlpsol(name + "_hess", "ipopt", hess_nlp(), opts)
+        return made["hess"]
+
+    def derived(part: str, solver: Callable[[], ca.Function] = base) -> ca.Function:
         fn_name = "nlp_" + part
         return compiled_function(
-            f"{name}_{part}", lambda: base().get_function(fn_name), key, fn_name
+            f"{name}_{part}", lambda: solver().get_function(fn_name), key, fn_name
         )
 
     fg_c = compiled_function(name + "_fg", fg, key)
-    parts = {"grad_f": derived("grad_f"), "jac_g": derived("jac_g"), "hess_lag": derived("hess_l")}
+    parts = {
+        "grad_f": derived("grad_f"),
+        "jac_g": derived("jac_g"),
+        "hess_lag": derived("hess_l", hess_base),
+    }
     solver = ca.nlpsol(name + "_c", "ipopt", fg_c, opts | parts | {"calc_lam_p": False})
     return solver, grad

@@ -51,9 +51,10 @@ from sim_core.models import constants as C
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables
 from sim_core.models.atmosphere import profile
-from sim_core.models.dynamics import N_MULT, N_STATE
+from sim_core.models.dynamics import N_MULT, N_STATE, atmosphere_at
 from sim_core.sim import flight, results
 from sim_core.sim.case import Case
+from sim_core.sim.rk4 import rk4_step
 
 ALPHA_BOUNDS_DEG = (-25.0, 50.0)
 MECO_VELOCITY_BOUNDS_FPS = (23000.0, 29000.0)
@@ -170,14 +171,24 @@ class TableProblem:
             self.key,
         )
         self.optimizer, self.lagrangian_grad = codegen.compiled_nlpsol(
-            "table_opt", self._optimize_nlp, self.opts, self.key
+            "table_opt", self._optimize_nlp, self.opts, self.key, self._optimize_hess_nlp
         )
         self._targeter: ca.Function | None = None
 
     @cached_property
     def _graph(self) -> dict[str, Any]:
-        """The NLP's MX graph: variables z, parameters p, end state x, constraints g (built
-        only when a compiled library is missing)."""
+        """The NLP's MX graph, the RK4 steps written out: variables z, parameters p, end
+        state x, constraints g (built only when a compiled library is missing)."""
+        return self._build_graph(step_function=False)
+
+    @cached_property
+    def _step_graph(self) -> dict[str, Any]:
+        """The same graph through the RK4 step function (`FlightModel.rk4`), for the
+        Lagrangian Hessian: small C, compiled in seconds (the written-out graph's Hessian
+        took gcc minutes), and faster per call (README, "Compiled code")."""
+        return self._build_graph(step_function=True)
+
+    def _build_graph(self, step_function: bool) -> dict[str, Any]:
         z = ca.MX.sym("z", N_Z)
         p = ca.MX.sym("p", N_P)
         x0 = p[:N_STATE]
@@ -185,18 +196,25 @@ class TableProblem:
         atm = p[N_STATE + N_MULT : N_STATE + N_MULT + profile.N_PARAMETERS]
         bias = p[N_P - len(targets.NAMES) :]
         alpha, h = z[:N_ALPHA], z[N_ALPHA] * T_SCALE_S / self.n_steps
+
+        def f(xx: Any) -> Any:
+            return self.model.rhs(xx, alpha, mult, atmosphere_at(xx, atm))
+
         x = x0
         for _ in range(self.n_steps):
-            x = self.model.rk4(x, alpha, h, mult, atm)
+            x = self.model.rk4(x, alpha, h, mult, atm) if step_function else rk4_step(f, x, h)
         g = ca.vertcat(targets.TARGETS(x) + bias, ca.norm_2(x[3:6])) / G_SCALE
         return {"z": z, "p": p, "x": x, "g": g}
 
-    def _optimize_nlp(self) -> dict[str, Any]:
-        gr = self._graph
+    def _optimize_nlp(self, graph: dict[str, Any] | None = None) -> dict[str, Any]:
+        gr = graph or self._graph
         return {"x": gr["z"], "p": gr["p"], "f": -gr["x"][6] / W_SCALE_LB, "g": gr["g"]}
 
-    def _target_nlp(self) -> dict[str, Any]:
-        gr = self._graph
+    def _optimize_hess_nlp(self) -> dict[str, Any]:
+        return self._optimize_nlp(self._step_graph)
+
+    def _target_nlp(self, graph: dict[str, Any] | None = None) -> dict[str, Any]:
+        gr = graph or self._graph
         z_ref = ca.MX.sym("z_ref", N_Z)
         return {
             "x": gr["z"],
@@ -205,12 +223,15 @@ class TableProblem:
             "g": gr["g"],
         }
 
+    def _target_hess_nlp(self) -> dict[str, Any]:
+        return self._target_nlp(self._step_graph)
+
     @property
     def targeter(self) -> ca.Function:
         """Feasibility NLP: closest controls to a reference that meet the constraints."""
         if self._targeter is None:
             self._targeter, _ = codegen.compiled_nlpsol(
-                "table_target", self._target_nlp, self.opts, self.key
+                "table_target", self._target_nlp, self.opts, self.key, self._target_hess_nlp
             )
         return self._targeter
 

@@ -102,10 +102,10 @@ class InnerLoop:
         opts = ipopt_options(IPOPT_MAX_ITERATIONS, NEWTON_TOLERANCE)
         # IPOPT on the scaled controls u = z / Z_SCALE; p = (x, theta0, dtg, u_ref)
         self.feasibility, _ = codegen.compiled_nlpsol(
-            "pc_feasibility", self._feasibility_nlp, opts, key
+            "pc_feasibility", self._feasibility_nlp, opts, key, lambda: self._feasibility_nlp(True)
         )
         self.optimal, _ = codegen.compiled_nlpsol(
-            "pc_sequence_optimum", self._optimal_nlp, opts, key
+            "pc_sequence_optimum", self._optimal_nlp, opts, key, lambda: self._optimal_nlp(True)
         )
 
     @staticmethod
@@ -144,22 +144,21 @@ class InnerLoop:
             ["g", "jac", "x_end", "energy_seg2", "energy_end", "altitude_min"],
         )
 
-    def _residual(self) -> tuple[Any, Any, Any, Any]:
+    def _residual(self, step_function: bool = False) -> tuple[Any, Any, Any, Any]:
         """(u, p, scaled residual, end state) of the sequence in the scaled controls."""
         u = ca.MX.sym("u", N_Z)
         p = ca.MX.sym("p", N_STATE + 2 + N_Z)
-        _, xe = self._sequence(
-            p[:N_STATE], p[N_STATE], p[N_STATE + 1], u * Z_SCALE, *self._nominal(), [], nlp=True
-        )
+        x0, theta0, dtg = p[:N_STATE], p[N_STATE], p[N_STATE + 1]
+        _, xe = self._sequence(x0, theta0, dtg, u * Z_SCALE, *self._nominal(), [], step_function)
         res = (targets.TARGETS(xe)[:N_TARGETED] - TARGET_VALUES) / RESIDUAL_SCALE
         return u, p, res, xe
 
-    def _feasibility_nlp(self) -> dict[str, Any]:
-        u, p, res, _ = self._residual()
+    def _feasibility_nlp(self, step_function: bool = False) -> dict[str, Any]:
+        u, p, res, _ = self._residual(step_function)
         return {"x": u, "p": p, "f": ca.sumsqr(u - p[N_STATE + 2 :]), "g": res}
 
-    def _optimal_nlp(self) -> dict[str, Any]:
-        u, p, res, xe = self._residual()
+    def _optimal_nlp(self, step_function: bool = False) -> dict[str, Any]:
+        u, p, res, xe = self._residual(step_function)
         return {"x": u, "p": p, "f": -xe[WEIGHT] / W_SCALE_LB, "g": res}
 
     def _sequence(
@@ -171,18 +170,18 @@ class InnerLoop:
         mult: Any,
         atm: Any,
         nodes: list[Any],
-        nlp: bool = False,
+        step_function: bool = False,
     ) -> tuple[Any, Any]:
         """(state after segment 2, end state) of the event sequence; appends every RK4 node.
-        `nlp`: through the RK4 step function (`FlightModel.rk4`: an NLP's Hessian of it is
-        small C), else the steps inlined (prediction and its Jacobian: ~7% faster)."""
+        `step_function`: through the RK4 step function (`FlightModel.rk4`), whose second
+        derivatives are small C (the NLPs' Hessians), else the steps written out."""
 
         def seg(xs: Any, pitch: Any, duration: Any, n: int) -> Any:
             def f(xx: Any) -> Any:
                 return self.model.rhs(xx, pitch, mult, atmosphere_at(xx, atm))
 
             for _ in range(n):
-                if nlp:
+                if step_function:
                     xs = self.model.rk4(xs, pitch, duration / n, mult, atm)
                 else:
                     xs = rk4_step(f, xs, duration / n)

@@ -46,10 +46,10 @@ from sim_core.methods.pc.sequence import (
 from sim_core.models import constants as C
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables
-from sim_core.models.dynamics import N_MULT, N_STATE
+from sim_core.models.dynamics import N_MULT, N_STATE, atmosphere_at
 from sim_core.sim import flight
 from sim_core.sim.case import Case
-from sim_core.sim.rk4 import STAGE_TIMES
+from sim_core.sim.rk4 import STAGE_TIMES, rk4_staged
 
 OPT_N_NODES = 6
 OPT_N_STEPS = 40  # RK4 steps of T / OPT_N_STEPS, a multiple of OPT_N_NODES - 1
@@ -147,10 +147,12 @@ class OptimalInnerLoop:
             acceptable_tol=1e-3,
             acceptable_obj_change_tol=1e-7,
         )
-        self.solver, _ = codegen.compiled_nlpsol("pco_optimum", self._nlp, opts, key)
+        self.solver, _ = codegen.compiled_nlpsol(
+            "pco_optimum", self._nlp, opts, key, self._hess_nlp
+        )
         # warm-started variant: the previous interval's multipliers (primal-dual warm start)
         self.warm_solver, _ = codegen.compiled_nlpsol(
-            "pco_optimum", self._nlp, opts | OPT_WARM_OPTIONS, key
+            "pco_optimum", self._nlp, opts | OPT_WARM_OPTIONS, key, self._hess_nlp
         )
         # the solver's compiled derivatives, for the Newton re-targeting
         self.jac_g = self.solver.get_function("nlp_jac_g")  # (u, p) -> (g, dg/du)
@@ -161,8 +163,17 @@ class OptimalInnerLoop:
 
     @cached_property
     def _graph(self) -> tuple[Any, Any, Any, Any]:
-        """(u, p, end state, TARGETS of it) as MX (built only when a library is missing): the
-        law flown by the staged RK4 step function (`FlightModel.rk4_staged`)."""
+        """(u, p, end state, TARGETS of it) as MX, the RK4 steps written out (built only when
+        a library is missing)."""
+        return self._build_graph(step_function=False)
+
+    @cached_property
+    def _step_graph(self) -> tuple[Any, Any, Any, Any]:
+        """The same through the staged RK4 step function (`FlightModel.rk4_staged`), for the
+        Lagrangian Hessian (small C)."""
+        return self._build_graph(step_function=True)
+
+    def _build_graph(self, step_function: bool) -> tuple[Any, Any, Any, Any]:
         nominal = Case().parameters()
         mult = ca.DM(nominal[:N_MULT])
         atm = ca.DM(nominal[N_MULT:].tolist())
@@ -172,24 +183,35 @@ class OptimalInnerLoop:
         x0, pa, pb, dtg = p[:N_STATE], p[N_STATE], p[N_STATE + 1], p[N_STATE + 2]
         nodes = u[:OPT_N_NODES] * PITCH_SCALE_RAD
         T = u[OPT_N_NODES] * self.T_SCALE_S
-        step = self.model.rk4_staged
+
+        def step(xx: Any, h: Any, pitches: list[Any]) -> Any:
+            if step_function:
+                return self.model.rk4_staged(xx, ca.horzcat(*pitches), h, mult, atm)
+
+            def f(xs: Any, stage: int) -> Any:
+                return self.model.rhs(xs, pitches[stage], mult, atmosphere_at(xs, atm))
+
+            return rk4_staged(f, xx, h)
+
         x = x0
         for j in range(N_SEG1):
-            stages = [pa + (pb - pa) * (j + c) / N_SEG1 for c in STAGE_TIMES]
-            x = step(x, ca.horzcat(*stages), dtg / N_SEG1, mult, atm)
+            x = step(x, dtg / N_SEG1, [pa + (pb - pa) * (j + c) / N_SEG1 for c in STAGE_TIMES])
         w = _stage_weights(OPT_N_STEPS, OPT_N_NODES)
         for j in range(OPT_N_STEPS):
             stages = [ca.dot(ca.DM(w[j, k]), nodes) for k in range(len(STAGE_TIMES))]
-            x = step(x, ca.horzcat(*stages), T / OPT_N_STEPS, mult, atm)
+            x = step(x, T / OPT_N_STEPS, stages)
         return u, p, x, targets.TARGETS(x)
 
     def _end_fn(self) -> ca.Function:
         u, p, x, g = self._graph
         return ca.Function("pco_end", [u, p], [x, g])
 
-    def _nlp(self) -> dict[str, Any]:
-        u, p, x, g = self._graph
+    def _nlp(self, step_function: bool = False) -> dict[str, Any]:
+        u, p, x, g = self._step_graph if step_function else self._graph
         return {"x": u, "p": p, "f": -x[WEIGHT] / W_SCALE_LB, "g": g / OPT_G_SCALE}
+
+    def _hess_nlp(self) -> dict[str, Any]:
+        return self._nlp(step_function=True)
 
     def scaled(self, law: np.ndarray) -> np.ndarray:
         """The NLP variables u of a law (nodes [rad], T [s])."""
