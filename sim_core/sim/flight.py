@@ -189,7 +189,7 @@ class FlightModel:
 
     @cached_property
     def rhs_ad(self) -> ca.Function:
-        """`rhs` for graphs that are differentiated (the RK4 step functions): SX up to the
+        """`rhs` for the Hessians' graphs (the RK4 step functions): SX up to the
         aero lookup's inputs (q, Mach, alpha), the spline as one MX call, then SX from the
         coefficients to x_dot. The same numbers, but its derivatives evaluate each
         derivative spline once for all directions (`AeroTables.function_mx`; in `rhs` the
@@ -218,10 +218,10 @@ class FlightModel:
 
     @cached_property
     def rk4(self) -> ca.Function:
-        """One plain RK4 step (x, sp, h, mult, atm) -> x(t + h), as one function: the NLPs
-        and guidance inner loops call it once per step, so their derivatives are the step's
-        own (generated once) called in a loop rather than the unrolled chain's (a C file
-        of several MB that gcc takes minutes on)."""
+        """One plain RK4 step (x, sp, h, mult, atm) -> x(t + h), as one function: the graphs
+        the NLPs' Lagrangian Hessians come from call it once per step, so a Hessian is the
+        step's own second derivatives called in a loop rather than the written-out chain's
+        (one C function of ~3 MB that gcc takes minutes on)."""
         x = ca.MX.sym("x", N_STATE)
         sp = ca.MX.sym("sp", self.n_steer)
         h = ca.MX.sym("h")
