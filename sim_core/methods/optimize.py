@@ -69,7 +69,9 @@ REFINE_ITERATIONS = 4
 REFINE_TOLERANCE = np.array([1e-4, 1e-4, 1.0, 1e-4])
 STALL_ITERATIONS = 20  # a run out of iterations accepted if stalled over these (`_stalled`)
 STALL_WEIGHT_LB = 1.0  # ... within this weight
-STALL_INFEASIBILITY = 1e-6  # ... and feasible to this (scaled constraint violation)
+# ... and its last iterate feasible to this (scaled constraint violation: nmi, kft, deg; the
+# end-state check of `consider` to 1e-4 and the 1 s refinement follow)
+STALL_INFEASIBILITY = 1e-4
 POLISH_ITERATIONS = 6  # Gauss-Newton steps on the check-step flight (`_polish`)
 POLISH_STEP = 1e-4  # its finite-difference step (deg of alpha, hundreds of ft/s)
 # how far inside its range a polished target is aimed (nmi, nmi, ft, deg)

@@ -111,26 +111,28 @@ def test_refinement_two_cycle_cases_converge_in_the_box(path):
 KINK_CASE = Path(__file__).parents[2] / "data" / "optimize_kink_seed1_case193_of1000.json"
 
 
-def test_a_solve_cycling_at_a_kink_is_accepted_as_stalled():
-    """Thesis campaign seed 1 of 1,000, case 193 (120,800 ft, 6.1 deg, CL x 0.85): IPOPT
-    alternates between two feasible iterates 0.1 lb apart until its iteration limit; that is a
-    stall at a kink, accepted, and its end state meets eq. 4.9."""
-    case = Case.model_validate_json(KINK_CASE.read_text())
-    prob, nom = optimize.problem(), optimize.nominal_optimum()
-    p = optimize.nlp_parameters(case, nom.bias_1s)
-    z, stats, _, _ = prob.solve("optimize", nom.z, p, prob.bounds())
-    assert stats["return_status"] == "Maximum_Iterations_Exceeded"
-    assert optimize._stalled(stats)
-    _, xf = prob.controls(z, p)
-    g = np.asarray(targets.TARGETS(xf)).ravel() + p[-len(targets.NAMES) :]
-    assert max(optimize.range_residuals(g).values()) <= 1e-4
-    # a run out of iterations that is still moving is not a stall
-    moving = dict(stats, iterations=dict(stats["iterations"], obj=list(range(150))))
-    assert not optimize._stalled(moving)
+def _ipopt_stats(status: str, obj: list[float], inf_pr: list[float]) -> dict:
+    return {"return_status": status, "iterations": {"obj": obj, "inf_pr": inf_pr}}
 
 
-@pytest.mark.slow
+def test_stalled_means_out_of_iterations_cycling_feasibly():
+    """The two iterates IPOPT alternated between on the kink case (seed 1 of 1,000, case 193:
+    scaled objective -4.8373682 / -4.8373817, 0.1 lb apart) are a stall; a run still moving,
+    one ending infeasible, and one that stopped for another reason are not."""
+    cycle = [-4.8373682, -4.8373817] * 75
+    feasible = [0.0] * 150
+    assert optimize._stalled(_ipopt_stats("Maximum_Iterations_Exceeded", cycle, feasible))
+    moving = [-4.83 - 1e-3 * k for k in range(150)]  # 10 lb per iteration
+    assert not optimize._stalled(_ipopt_stats("Maximum_Iterations_Exceeded", moving, feasible))
+    infeasible = [0.0] * 149 + [5e-2]
+    assert not optimize._stalled(_ipopt_stats("Maximum_Iterations_Exceeded", cycle, infeasible))
+    assert not optimize._stalled(_ipopt_stats("Infeasible_Problem_Detected", cycle, feasible))
+    assert not optimize._stalled(_ipopt_stats("Maximum_Iterations_Exceeded", cycle[:5], [0.0] * 5))
+
+
 def test_the_kink_case_converges_in_the_box():
+    """IPOPT runs out of iterations on this case's NLP in every strategy (a kink: which of
+    the cycling iterates it ends on flips with last-bit changes); it converges in the box."""
     opt = optimize.optimize_case(Case.model_validate_json(KINK_CASE.read_text()))
     assert opt.converged, opt.reason
     assert opt.flight.summary.in_target_box
