@@ -112,6 +112,19 @@ def test_r2_crash_at_each_save_step(store):
 
 
 @ON_BOTH_DATABASES
+def _stop_outside_a_write(store, pid: int) -> None:
+    """SIGSTOP `pid` while it holds no SQLite write lock: take the lock first (BEGIN IMMEDIATE,
+    waiting for a write in flight to commit), stop it, release. A process stopped inside its
+    write transaction keeps SQLite's one write lock, and every other writer times out
+    ("database is locked", seen in CI at load 7): SQLite's limit, not the stale-result case
+    R6 tests. PostgreSQL's row locks do not block the other worker's claim of a free row."""
+    if store.engine.dialect.name != "sqlite":
+        os.kill(pid, signal.SIGSTOP)
+        return
+    with store.engine.begin():  # worker.db's begin hook: BEGIN IMMEDIATE, the write lock
+        os.kill(pid, signal.SIGSTOP)
+
+
 def test_r6_paused_worker_result_refused(store):
     """R6: a worker SIGSTOPped past its lease; another worker claims and completes the run;
     SIGCONT: the stale worker's late result is refused, its file removed; one result."""
@@ -119,7 +132,7 @@ def test_r6_paused_worker_result_refused(store):
     a = worker_proc(store, workers=1, ASCENT_LEASE_S="2")
     try:
         wait_for(lambda: store.rows("SELECT status FROM runs")[0][0] == "running", 180)
-        os.kill(a.pid, signal.SIGSTOP)
+        _stop_outside_a_write(store, a.pid)
         time.sleep(2.5)  # the lease expires
         Worker(store.engine, store.data_dir, workers=1, lease_s=2.0).run(cid)
         run = store.runs(cid)[0]
