@@ -33,8 +33,8 @@ Beyond the thesis (`NNOptions`; `THESIS` switches them off):
 * `domain_guard`: net 1's training domain is a tube along the training trajectories
   (`nn.model.DomainTube`: the range of altitude, flight path angle and weight in each band
   of relative velocity). A state further than DOMAIN_LIMIT outside it before the switch is
-  flown by the predictor-corrector from there on (pc.pc_loop, warm-started from its
-  nominal solution advanced to the current time), instead of trusting an extrapolating
+  flown by the predictor-corrector from there on (pc.pc_loop, warm-started from the event
+  sequence's optimum from that state, `pc.replan`), instead of trusting an extrapolating
   network (the thesis' 1.8% that diverged to the feasibility bounds).
 
 details["guidance"]: one entry per interval: time_s, phase ("net1", "net2", "closing",
@@ -349,7 +349,10 @@ def _pc_from_here(
     log: list[dict[str, Any]],
 ) -> str:
     """Domain-guard recovery: the predictor-corrector from x to MECO, theta flown during its
-    first interval, warm-started from its nominal solution advanced to the current time."""
+    first interval, warm-started from the event sequence's optimum from x (`pc.replan`, from
+    its nominal solution advanced to the current time and a few level guesses): the networks
+    may have left the vehicle far from anything the nominal's warm start reaches. The
+    re-plan's outcome is logged in the hand-over's guidance entry ("replan")."""
     nom = pc.nominal_solution(aero)
     dtg = pc.guidance_interval(float(x[7]))
     c1, c2, c3, t3 = nom.z
@@ -359,6 +362,8 @@ def _pc_from_here(
     else:  # past the nominal's second segment: its last pitch over the rest, split in two
         rest = max(c2 + t3 - elapsed, 2.0 * dtg)
         z = np.array([c3, 0.5 * rest, c3, 0.5 * rest])
+    z, note = pc.replan(x, theta_rad, dtg, z, aero)
+    log[-1]["replan"] = note
     states, entries, end = pc.pc_loop(x, theta_rad, z, nom.c4_fps, p_true, step_s, aero)
     segments.extend(states)
     log.extend(entries)

@@ -6,7 +6,8 @@ every guidance interval; the outer loop flies the "actual" vehicle at the held p
   (thesis 4.2.2) and limits; `GuidanceFailed`.
 - `inner_loop`: the guidance computer (thesis 4.2.1): prediction on nominal models, damped
   Newton on the squared system, IPOPT feasibility fallback, the nominal optimum.
-- `recovery`: the automatic recovery checks (thesis fig. 4.6) and one interval's solve.
+- `recovery`: the automatic recovery checks (thesis fig. 4.6), one interval's solve, and the
+  re-plan of a far-off state.
 - `outer_loop`: the true vehicle between solves, warm starts, closing to MECO, the result
   (`fly_pc`); its `fly_law`/`fly_for`/`segments_result` serve pc-optimal, nn and peg too.
 
@@ -32,7 +33,7 @@ from sim_core.methods.pc.outer_loop import (
     segments_result,
     shift_warm_start,
 )
-from sim_core.methods.pc.recovery import solve_interval
+from sim_core.methods.pc.recovery import replan, solve_interval
 from sim_core.methods.pc.sequence import GuidanceFailed, guidance_interval
 
 __all__ = [
@@ -50,6 +51,7 @@ __all__ = [
     "nominal_solution",
     "pc_loop",
     "predict_states",
+    "replan",
     "segments_result",
     "shift_warm_start",
     "solve_interval",

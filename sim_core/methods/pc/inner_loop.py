@@ -383,20 +383,22 @@ def rejection(ev: Evaluation) -> str:
     return ""
 
 
+def wide_bounds() -> Bounds:
+    """The absolute limits of z: PITCH_LIMITS_DEG on both pitches, T3_MIN_S..TIME_MAX_S on both
+    times (the nominal optimum's and a re-plan's search space)."""
+    lo, hi = (a * C.DEG for a in PITCH_LIMITS_DEG)
+    return Bounds(
+        np.array([lo, T3_MIN_S, lo, T3_MIN_S]), np.array([hi, TIME_MAX_S, hi, TIME_MAX_S])
+    )
+
+
 @cache
 def nominal_solution(aero: AeroTables | None = None) -> Solution:
     """The optimum of the event sequence from the nominal initial state (thesis 4.2.1: the
     first initial guesses), maximum injected weight with the targets met; solved once."""
     il = inner_loop(aero)
     x0 = Case().initial_state()
-    z0 = np.array(NOMINAL_GUESS)
-    wide = Bounds(
-        np.array([PITCH_LIMITS_DEG[0] * C.DEG, T3_MIN_S, PITCH_LIMITS_DEG[0] * C.DEG, T3_MIN_S]),
-        np.array(
-            [PITCH_LIMITS_DEG[1] * C.DEG, TIME_MAX_S, PITCH_LIMITS_DEG[1] * C.DEG, TIME_MAX_S]
-        ),
-    )
-    opt = ipopt(il.optimal, x0, 0.0, 0.0, z0, wide)
+    opt = ipopt(il.optimal, x0, 0.0, 0.0, np.array(NOMINAL_GUESS), wide_bounds())
     ev = il.eval(x0, 0.0, 0.0, opt.z)
     if not opt.converged or rejection(ev):
         raise GuidanceFailed(f"nominal inner-loop optimum: {opt.status} {rejection(ev)}")

@@ -13,6 +13,12 @@ a far-off first guess can land on either) -> higher c3 guess. After a failed sol
 then IPOPT's feasibility fallback), on the bounds: a pitch control stuck on its upper bound
 -> raise the upper pitch bound; on its lower bound -> widen it; no convergence otherwise ->
 restart from the nominal pitches. MAX_RECOVERIES corrections per interval in all.
+
+Re-plan (`replan`, not in the thesis): a state far from any warm start (the NN's domain guard
+hands over wherever the networks left the vehicle) gets its first warm start from the event
+sequence's optimum from that state, IPOPT over the whole control space (`wide_bounds`) from a
+few guesses (REPLAN_PITCHES_DEG): the heaviest ascending one, else a descending one, which the
+descending-branch recovery above carries across the fold.
 Angles [rad] inside, [deg] in the constants' names; times [s]; altitudes [ft].
 """
 
@@ -30,6 +36,7 @@ from sim_core.methods.pc.inner_loop import (
     nominal_solution,
     rejection,
     solution,
+    wide_bounds,
 )
 from sim_core.methods.pc.sequence import (
     C2_SHORTEN_FACTOR,
@@ -48,6 +55,9 @@ from sim_core.methods.pc.sequence import (
 from sim_core.models import constants as C
 from sim_core.models.aero import AeroTables
 from sim_core.models.dynamics import ALTITUDE
+
+# re-plan guesses: (c1, c3) [deg] of the three pitch pairs tried besides the caller's guess
+REPLAN_PITCHES_DEG = ((0.0, 0.0), (20.0, 0.0), (0.0, 20.0))
 
 
 def descending(ev: Evaluation) -> bool:
@@ -181,3 +191,36 @@ def solve_interval(
         recoveries,
         reason or "recovery checks exhausted",
     )
+
+
+def replan(
+    x: np.ndarray,
+    theta0_rad: float,
+    dtg_s: float,
+    z_guess: np.ndarray,
+    aero: AeroTables | None = None,
+) -> tuple[np.ndarray, str]:
+    """A warm start from a far-off state x (module docstring): the event sequence's optimum
+    (maximum injected weight, targets met) from z_guess and from REPLAN_PITCHES_DEG with
+    z_guess's segment times. -> (z, what was found) ; z_guess itself if no solve converged."""
+    il = inner_loop(aero)
+    guesses = [np.asarray(z_guess, dtype=float)]
+    guesses += [
+        np.array([c1 * C.DEG, z_guess[1], c3 * C.DEG, z_guess[3]]) for c1, c3 in REPLAN_PITCHES_DEG
+    ]
+    ascending: list[tuple[float, np.ndarray]] = []
+    descending_z: list[np.ndarray] = []
+    for z0 in guesses:
+        opt = ipopt(il.optimal, x, theta0_rad, dtg_s, z0, wide_bounds())
+        ev = il.eval(x, theta0_rad, dtg_s, opt.z)
+        if not (opt.converged and ev.finite and ev.energy_end < 0.0):
+            continue
+        if rejection(ev):
+            descending_z.append(opt.z)
+        else:
+            ascending.append((float(ev.x_end[WEIGHT]), opt.z))
+    if ascending:
+        return max(ascending, key=lambda a: a[0])[1], "re-plan: sequence optimum"
+    if descending_z:
+        return descending_z[0], "re-plan: sequence optimum on the descending branch"
+    return np.asarray(z_guess, dtype=float), "re-plan: no optimum, guess kept"

@@ -1,6 +1,8 @@
 """NN guidance with the shipped model (sim_core/data/nn_model_default.json): it loads for this
 sim_core version, flies the nominal within 0.1% of the optimum, and each addition works."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -80,3 +82,30 @@ def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector():
     assert first["domain"] > nn_guidance.DOMAIN_LIMIT and first["time_s"] > 0.0
     assert r.summary.end_reason == "meco" and r.summary.in_target_box
     assert r.details[nn_guidance.HANDOVER_KEY] == first["time_s"]
+
+
+DATA = Path(__file__).parents[2] / "data"
+
+
+@pytest.mark.parametrize(
+    ("name", "found"),
+    [
+        # t = 156 s, above the target altitude and climbing: the optima of the sequence found
+        # from there dive onto the target altitude (descending branch); pc's descending-branch
+        # recovery takes it across
+        ("nn_stress_seed1_case31_of256_handover_descending.json", "descending branch"),
+        # t = 234 s, 282 kft, 1 deg: the way up needs 38 deg of pitch then -35 deg, far
+        # outside +-15 deg of the nominal's last pitch, the old warm start
+        ("nn_stress_seed1_case17_of256_handover_late_low.json", "sequence optimum"),
+    ],
+)
+def test_late_handover_replans_and_flies_into_the_box(model, name, found):
+    """Stress preset cases (seed 1 of 256, 4-sigma corners): the domain guard handed the
+    flight to pc late, and pc, warm-started from its nominal solution advanced to that time,
+    failed 3 intervals in a row ("newton: line search failed; ipopt: Infeasible_Problem_
+    Detected"). pc now starts from the event sequence's optimum from the hand-over state."""
+    case = Case.model_validate_json((DATA / name).read_text())
+    r = nn_guidance.fly_nn(case, model)
+    handover = next(e for e in r.details["guidance"] if e.get("phase") == "pc")
+    assert handover["time_s"] > 150.0 and found in handover["replan"]
+    assert r.summary.end_reason == "meco" and r.summary.in_target_box
