@@ -30,8 +30,8 @@ from prometheus_client import generate_latest
 
 from service.api import metrics
 from worker.db import make_engine, upgrade_schema
-from worker.prepare import CHUNK_CASES, prepare_step
-from worker.settings import Settings
+from worker.prepare import prepare_step
+from worker.settings import CHUNK_CASES, Settings
 
 REPO = Path(__file__).resolve().parents[1]
 METHODS = ("openloop", "optimize", "pc", "pc-optimal", "nn")

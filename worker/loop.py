@@ -42,6 +42,7 @@ from worker.files import mcap_relpath, sweep_orphan_files, write_atomic
 from worker.heartbeat import Heartbeat
 from worker.methods import RunFailed
 from worker.prepare import load_definition, prepare_step, unprepared_campaigns
+from worker.settings import CHUNK_CASES
 from worker.states import RunStatus
 from worker.task import execute_run
 
@@ -83,12 +84,14 @@ class Worker:
         poll_s: float = 0.5,
         log: Callable[[str], None] | None = None,
         executor: str = "local",
+        chunk_cases: int = CHUNK_CASES,
     ) -> None:
         self.engine = engine
         self.data_dir = Path(data_dir)
         self.executor: Executor = make_executor(executor, workers)
         self.lease_s = lease_s
         self.poll_s = poll_s
+        self.chunk_cases = chunk_cases  # cases sampled per preparation step
         self.owner = queue.new_owner()
         self.stats = WorkerStats()
         self._log = log or (lambda msg: print(f"ascent worker: {msg}", file=sys.stderr))
@@ -198,7 +201,7 @@ class Worker:
         """One preparation step (settings, or a chunk of cases) of the oldest campaign whose
         cases are not all sampled; False when there is none."""
         for cid in unprepared_campaigns(self.engine, campaign_id):
-            did = prepare_step(self.engine, cid)
+            did = prepare_step(self.engine, cid, self.chunk_cases)
             if did is not None:
                 self.report_status(did)
                 return True

@@ -34,9 +34,8 @@ from worker import queue
 from worker.campaign import CampaignDefinition, definition_error
 from worker.db import DRAW_COLUMNS, Campaign, CaseRow, Run, finite_or_none, utcnow
 from worker.faults import fault_point
+from worker.settings import CHUNK_CASES
 from worker.states import ACTIVE_CAMPAIGNS, CampaignStatus, RunStatus
-
-CHUNK_CASES = 200  # cases sampled and inserted per transaction
 
 
 def n_cases_of(d: CampaignDefinition) -> int:

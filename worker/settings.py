@@ -7,6 +7,8 @@
 * `ASCENT_WORKERS`        a worker's pool processes (`--workers`)          default: CPUs
 * `ASCENT_LEASE_S`        how long a claim holds without a heartbeat [s]   default 60
 * `ASCENT_POLL_S`         idle wait of a worker between queue polls [s]    default 0.5
+* `ASCENT_PREPARE_CHUNK_CASES` cases a worker samples and stores per transaction while it
+                          prepares a campaign (between its other work)     default 200
 * `ASCENT_EXECUTOR`       where runs execute: `local` (process pool) or `dask://HOST:PORT`
                           (a dask.distributed scheduler)                   default `local`
 * `ASCENT_NO_WARMUP`      1: no warm-up flight in a new pool or Dask worker  default 0
@@ -27,6 +29,8 @@ from typing import Any
 
 from pydantic import Field, ValidationError, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+CHUNK_CASES = 200  # the default of prepare_chunk_cases (worker.prepare)
 
 ENV_PREFIX = "ASCENT_"
 DASK_SCHEME = "dask://"
@@ -64,6 +68,7 @@ class Settings(BaseSettings):
     workers: int | None = Field(None, ge=1)
     lease_s: float = Field(60.0, gt=0.0)
     poll_s: float = Field(0.5, gt=0.0)
+    prepare_chunk_cases: int = Field(CHUNK_CASES, ge=1)
     executor: str = "local"
     no_warmup: bool = False
     api_token: str = Field("", repr=False)

@@ -31,6 +31,7 @@ def run_worker(
         lease_s=settings.lease_s,
         poll_s=settings.poll_s,
         executor=settings.executor,
+        chunk_cases=settings.prepare_chunk_cases,
     )
 
     def _stop(signum: int, _frame: Any) -> None:

@@ -1,14 +1,18 @@
 """Campaigns prepared by the worker (worker.prepare): a submit stores the definition alone; a
 worker samples the cases in chunks. Worker processes killed mid-sampling (after a chunk's
 commit, and between sampling a chunk and committing it) leave a state the next worker
-completes: every case exactly once, the same draws as sampling in one go, every run once."""
+completes: every case exactly once, the same draws as sampling in one go, every run once.
+The workers sample CHUNK cases per transaction (ASCENT_PREPARE_CHUNK_CASES) so that three
+chunks are a small campaign."""
 
 from campaign_testlib import FAST_SETTINGS, worker_proc
 
 from worker.campaign import make_definition
-from worker.prepare import CHUNK_CASES, enqueue_campaign, prepare_step, sampled_cases
+from worker.prepare import enqueue_campaign, prepare_step, sampled_cases
 
-CASES = CHUNK_CASES * 2 + 50  # three chunks
+CHUNK = 20  # cases per preparation transaction
+SMALL_CHUNKS = {"ASCENT_PREPARE_CHUNK_CASES": str(CHUNK)}
+CASES = CHUNK * 2 + 5  # three chunks
 
 
 def _state(store, cid):
@@ -26,22 +30,22 @@ def test_killed_while_sampling_the_next_worker_completes(store):
     assert created and tuple(_state(store, cid)) == ("queued", 0, False)
     assert store.rows("SELECT count(*) FROM cases")[0][0] == 0  # the submit sampled nothing
 
-    p = worker_proc(store, workers=1, ASCENT_FAULT="after_cases_chunk")
+    p = worker_proc(store, workers=1, ASCENT_FAULT="after_cases_chunk", **SMALL_CHUNKS)
     p.communicate(timeout=300)
     assert p.returncode == 1  # died right after committing its first chunk
-    assert tuple(_state(store, cid)) == ("queued", CHUNK_CASES, False)
+    assert tuple(_state(store, cid)) == ("queued", CHUNK, False)
     assert store.rows("SELECT count(*) FROM runs WHERE status != 'queued'")[0][0] == 0
 
-    p = worker_proc(store, workers=1, ASCENT_FAULT="before_cases_commit")
+    p = worker_proc(store, workers=1, ASCENT_FAULT="before_cases_commit", **SMALL_CHUNKS)
     p.communicate(timeout=300)
     assert p.returncode == 1  # died with the second chunk sampled, not stored
-    assert tuple(_state(store, cid)) == ("queued", CHUNK_CASES, False)
+    assert tuple(_state(store, cid)) == ("queued", CHUNK, False)
 
     # a worker that sampled a chunk another one stored meanwhile: its chunk is dropped
     assert prepare_step(store.engine, cid, chunk=10) is not None  # stores 10 cases
-    assert _state(store, cid)[1] == CHUNK_CASES + 10
+    assert _state(store, cid)[1] == CHUNK + 10
 
-    p = worker_proc(store, workers=2)
+    p = worker_proc(store, workers=2, **SMALL_CHUNKS)
     _, err = p.communicate(timeout=600)
     assert p.returncode == 0, err
     assert f"status: sampling campaign {cid}: {CASES} of {CASES} cases" in err
