@@ -32,17 +32,23 @@ Beyond the thesis (`NNOptions`; `THESIS` switches them off):
   +-0.25 / +-0.40 nmi) is far coarser than the box (0.01 nmi).
 * `domain_guard`: net 1's training domain is a tube along the training trajectories
   (`nn.model.DomainTube`: the range of altitude, flight path angle and weight in each band
-  of relative velocity). A state further than DOMAIN_LIMIT outside it before the switch is
-  flown by the predictor-corrector from there on (pc.pc_loop, warm-started from the event
-  sequence's optimum from that state, `pc.replan`), instead of trusting an extrapolating
-  network (the thesis' 1.8% that diverged to the feasibility bounds).
+  of relative velocity). A state further than DOMAIN_LIMIT outside it before the switch, or
+  net 1's commands cut by the feasibility check for FEASIBILITY_HANDOVER_S in a row (the
+  vehicle then flies the nominal's pitch fit open loop: at 4 sigma of thrust or aero the
+  states stay inside the tube for a minute or more while the weight drains; 4,000-7,000 lb
+  lost on stress cases 15, 62, 126 before the tube caught it; the cuts of a start far from
+  the nominal last a few seconds), is flown by the predictor-corrector from there on
+  (pc.pc_loop, warm-started from the event sequence's optimum from that state,
+  `pc.replan`), instead of trusting an extrapolating network (the thesis' 1.8% that
+  diverged to the feasibility bounds).
 
 details["guidance"]: one entry per interval: time_s, phase ("net1", "net2", "closing",
 "retarget", "pc"; after "pc", pc's entries), pitch_command_deg, predicted_time_to_go_s,
 meco_velocity_command_fps, feasibility (True if the command was replaced), domain (net 1's
 tube distance), retarget_burn_s (burn time left).
 details["domain_guard_handover_time_s"] (HANDOVER_KEY): when the domain guard handed the flight
-to the predictor-corrector, absent if it never did; a failure after a hand-over says so.
+to the predictor-corrector, absent if it never did (the hand-over's guidance entry says why:
+"handover_cause" "domain" or "feasibility"); a failure after a hand-over says so.
 """
 
 import math
@@ -88,6 +94,8 @@ def model_path(name_or_path: str | Path | None) -> Path:
 
 FEASIBILITY_BOUND_DEG = 10.0
 DOMAIN_LIMIT = 2.0  # tube widths outside net 1's training tube beyond which it is not trusted
+# net 1's commands cut by the feasibility check this long in a row: not trusted either [s]
+FEASIBILITY_HANDOVER_S = 10.0
 MAX_INTERVALS = 1000
 # a domain-guard hand-over: details[HANDOVER_KEY] is its time [s]; a failure after it says so
 HANDOVER_KEY = "domain_guard_handover_time_s"
@@ -176,6 +184,7 @@ def fly_nn(
     phase = "net1"
     held: tuple[Retarget, float] | None = None  # the last closing re-target and its time [s]
     handover_s: float | None = None  # when the domain guard handed the flight to pc [s]
+    cut_since: float | None = None  # since when net 1's commands are cut by the feasibility check
     end = ""
 
     def feasible(t: float, pitch_deg: float) -> tuple[float, bool]:
@@ -220,9 +229,14 @@ def fly_nn(
         if phase == "net1" and tgo <= SWITCH_TIME_TO_GO_S:
             phase = "net2"
         domain = model.tube.distance(f[:4])
-        if phase == "net1" and options.domain_guard and domain > DOMAIN_LIMIT:
+        pitch, cut = feasible(t, pitch1)
+        cut_since = (t if cut_since is None else cut_since) if cut else None
+        cut_long = cut_since is not None and t - cut_since >= FEASIBILITY_HANDOVER_S - 1e-9
+        distrusted = "domain" if domain > DOMAIN_LIMIT else "feasibility" if cut_long else ""
+        if phase == "net1" and options.domain_guard and distrusted:
             pitch, _ = feasible(t, math.inf)  # the thesis' fallback: the nominal pitch fit
             entry |= {"phase": "pc", "domain": domain, "pitch_command_deg": pitch}
+            entry["handover_cause"] = distrusted
             log.append(entry)
             handover_s = t
             try:
@@ -231,7 +245,6 @@ def fly_nn(
                 raise GuidanceFailed(f"{HANDOVER_NOTE} at t = {t:.1f} s: {exc.reason}") from exc
             break
         if phase == "net1":
-            pitch, cut = feasible(t, pitch1)
             end = command(entry, "net1", pitch, dtg, feasibility=cut, domain=domain)
             if end:
                 break

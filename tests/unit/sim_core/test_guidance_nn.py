@@ -7,8 +7,11 @@ import numpy as np
 import pytest
 
 import sim_core
+from sim_core.methods import pc
 from sim_core.methods.nn import guidance as nn_guidance
 from sim_core.methods.nn.model import load_model
+from sim_core.methods.pc import GuidanceFailed
+from sim_core.sim import flight
 from sim_core.sim.case import Case
 
 NOMINAL_OPTIMUM_LB = 50413.8  # README: the nominal optimum at 1 s (stand-in aero)
@@ -70,7 +73,8 @@ def test_closing_retarget_meets_the_apsides_from_ten_seconds_out(model):
 def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector():
     """A 4-sigma initial state (high, fast, shallow) that leaves the thesis' 1-sigma training
     tube: the thesis' NN drifts off (outside the box), the guard hands it to the
-    predictor-corrector, which takes it into the box; the run says when."""
+    predictor-corrector (its commands cut by the feasibility check for 10 s), which takes it
+    into the box; the run says when."""
     model = load_model(nn_guidance.model_path("thesis-1sigma"))
     assert model.meta["sigma_scale"] == 1.0
     case = Case(altitude_gd_ft=175_000.0, velocity_r_fps=6_500.0, flight_path_r_deg=2.5)
@@ -79,7 +83,8 @@ def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector():
     r = nn_guidance.fly_nn(case, model)
     g = r.details["guidance"]
     first = next(e for e in g if e.get("phase") == "pc")
-    assert first["domain"] > nn_guidance.DOMAIN_LIMIT and first["time_s"] > 0.0
+    # the first cue: net 1's commands cut for 10 s in a row, before the state left the tube
+    assert first["handover_cause"] == "feasibility" and first["time_s"] > 0.0
     assert r.summary.end_reason == "meco" and r.summary.in_target_box
     assert r.details[nn_guidance.HANDOVER_KEY] == first["time_s"]
 
@@ -87,25 +92,53 @@ def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector():
 DATA = Path(__file__).parents[2] / "data"
 
 
-@pytest.mark.parametrize(
-    ("name", "found"),
-    [
-        # t = 156 s, above the target altitude and climbing: the optima of the sequence found
-        # from there dive onto the target altitude (descending branch); pc's descending-branch
-        # recovery takes it across
-        ("nn_stress_seed1_case31_of256_handover_descending.json", "descending branch"),
-        # t = 234 s, 282 kft, 1 deg: the way up needs 38 deg of pitch then -35 deg, far
-        # outside +-15 deg of the nominal's last pitch, the old warm start
-        ("nn_stress_seed1_case17_of256_handover_late_low.json", "sequence optimum"),
-    ],
-)
-def test_late_handover_replans_and_flies_into_the_box(model, name, found):
-    """Stress preset cases (seed 1 of 256, 4-sigma corners): the domain guard handed the
-    flight to pc late, and pc, warm-started from its nominal solution advanced to that time,
-    failed 3 intervals in a row ("newton: line search failed; ipopt: Infeasible_Problem_
-    Detected"). pc now starts from the event sequence's optimum from the hand-over state."""
-    case = Case.model_validate_json((DATA / name).read_text())
+def _state_at(r, t_s):
+    """The flight's state (position, velocity, weight, time) at time t_s [s] of its history."""
+    h = r.history
+    j = int(np.searchsorted(np.asarray(h.time_s), t_s - 1e-6))
+    return np.r_[h.position_eci_ft[j], h.velocity_eci_fps[j], h.weight_lb[j], h.time_s[j]]
+
+
+def test_replan_takes_pc_into_the_box_from_a_late_far_off_state(model):
+    """Stress case 17 (seed 1 of 256, 4-sigma corner): flown on the nominal's pitch fit once
+    net 1's commands were cut (from t = 166 s), the vehicle left the tube at t = 234 s,
+    282 kft, 1 deg; the guard handed it to pc warm-started from its nominal solution
+    advanced to that time, and pc failed 3 intervals in a row ("newton: line search failed;
+    ipopt: Infeasible_Problem_Detected"): the way up needs 38 deg then -35 deg of pitch, far
+    outside +-15 deg of that warm start. From the re-plan (the sequence's optimum from the
+    state, `pc.replan`) pc flies into the box."""
+    case = Case.model_validate_json(
+        (DATA / "nn_stress_seed1_case17_of256_handover_late_low.json").read_text()
+    )
+    fit_flown = nn_guidance.fly_nn(case, model, options=nn_guidance.NNOptions(domain_guard=False))
+    x = _state_at(fit_flown, 234.0)
+    a, b, c, d = model.pitch_fit_deg
+    theta = np.radians(((a * 234.0 + b) * 234.0 + c) * 234.0 + d)
+    p_true = flight.split_parameters(case.parameters())
+    nom = pc.nominal_solution()
+    dtg = pc.guidance_interval(234.0)
+    rest = max(nom.z[1] + nom.z[3] - (234.0 + dtg), 2.0 * dtg)
+    old = np.array([nom.z[2], 0.5 * rest, nom.z[2], 0.5 * rest])  # the old warm start
+    with pytest.raises(GuidanceFailed, match="intervals in a row"):
+        pc.pc_loop(x, theta, old, nom.c4_fps, p_true, 1.0, None)
+    z, note = pc.replan(x, theta, dtg, old)
+    assert note == "re-plan: sequence optimum" and np.degrees(z[0]) > 30.0
+    segments, log, end = pc.pc_loop(x, theta, z, nom.c4_fps, p_true, 1.0, None)
+    r = pc.segments_result("nn", segments, end, p_true, None, log, 1.0, 0.0)
+    assert end == "meco" and r.summary.in_target_box
+
+
+def test_long_feasibility_cuts_hand_over_and_save_the_weight(model):
+    """Stress case 62: from t = 90 s net 1's commands are cut by the feasibility check (more
+    than 10 deg off the nominal's pitch fit) and the vehicle flies the fit open loop, inside
+    net 1's tube, until the tube caught it at t = 178 s: 46,984 lb, 7,178 lb below
+    pc-optimal's 54,162 lb on the case. Cuts for FEASIBILITY_HANDOVER_S in a row now hand
+    over (t = 100 s)."""
+    case = Case.model_validate_json(
+        (DATA / "nn_stress_seed1_case62_of256_feasibility_handover.json").read_text()
+    )
     r = nn_guidance.fly_nn(case, model)
     handover = next(e for e in r.details["guidance"] if e.get("phase") == "pc")
-    assert handover["time_s"] > 150.0 and found in handover["replan"]
-    assert r.summary.end_reason == "meco" and r.summary.in_target_box
+    assert handover["handover_cause"] == "feasibility" and handover["domain"] < 1.0
+    assert r.details[nn_guidance.HANDOVER_KEY] == pytest.approx(100.0)
+    assert r.summary.in_target_box and r.summary.injected_weight_lb > 54_000.0
