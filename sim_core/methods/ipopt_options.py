@@ -1,6 +1,8 @@
 """IPOPT's options for every NLP method (optimize, free_control, pc, pc-optimal): one place.
 
-Quiet unless ASCENT_IPOPT_PRINT sets IPOPT's print level (0-12); tolerance TOLERANCE on the
+Quiet unless ASCENT_IPOPT_PRINT sets IPOPT's print level (0-12), CasADi's "NaN detected"
+evaluation warnings included (a trial step outside the model's domain, which IPOPT's line
+search backs off from; the return status tells a real failure); tolerance TOLERANCE on the
 scaled NLP error; the caller gives the iteration limit, the constraint-violation tolerance
 (in its constraints' scaled units) and any `acceptable_*` options (IPOPT's second, looser
 stopping test) by their IPOPT names.
@@ -20,6 +22,7 @@ def ipopt_options(max_iter: int, constr_viol_tol: float, **acceptable: float) ->
         "ipopt.print_level": int(os.environ.get(PRINT_ENV, "0")),
         "ipopt.sb": "yes",
         "print_time": False,
+        "show_eval_warnings": os.environ.get(PRINT_ENV, "0") != "0",
         "ipopt.max_iter": max_iter,
         "ipopt.tol": TOLERANCE,
         "ipopt.constr_viol_tol": constr_viol_tol,
