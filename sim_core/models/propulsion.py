@@ -11,6 +11,8 @@ import casadi as ca
 
 from sim_core.models import constants as C
 
+DISCRIMINANT_FLOOR_LBF2 = 1.0  # floor of the 3 g limit's discriminant (`throttle_for_accel_limit`)
+
 
 def vacuum_thrust_total_lb(thrust_multiplier: Any) -> Any:
     """Vacuum thrust of all engines at full throttle [lbf]."""
@@ -36,11 +38,18 @@ def throttle_for_accel_limit(
     at 3 g.
 
     Solves |T d + F_A| = 3 g0 m for the thrust T along the unit direction d, then the
-    throttle that delivers it; min() with the initial 90% setting.
+    throttle that delivers it; min() with the initial 90% setting. Where the aero force
+    across d alone exceeds 3 g (no thrust along d holds the limit: a 4-sigma low, fast,
+    high-lift start) the discriminant is held at DISCRIMINANT_FLOOR_LBF2, not 0: sqrt's
+    derivative there is finite, so the clipped branch's zero derivative stays zero (at 0 it
+    is inf * 0 = NaN, and IPOPT stops with Invalid_Number_Detected); the thrust moves by at
+    most 1 lbf.
     """
     a_lim = C.SENSED_ACCEL_LIMIT_G * C.G0_FPS2 * mass_slug
     ad = ca.dot(aero_force, thrust_dir)
-    disc = ca.fmax(ad * ad - ca.dot(aero_force, aero_force) + a_lim * a_lim, 0.0)
+    disc = ca.fmax(
+        ad * ad - ca.dot(aero_force, aero_force) + a_lim * a_lim, DISCRIMINANT_FLOOR_LBF2
+    )
     t_lim = -ad + ca.sqrt(disc)
     eta_lim = (t_lim + C.N_ENGINES * C.NOZZLE_EXIT_AREA_FT2 * pressure_psf) / (
         vacuum_thrust_total_lb(thrust_multiplier)
