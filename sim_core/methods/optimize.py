@@ -18,7 +18,11 @@ Robustness without a person (what thesis 5.2 did by hand for 42 of 500 cases):
 1. warm start from the nominal optimum, full bounds;
 2. the thesis' fix: alpha bounds tightened to +-10 deg of the nominal;
 3. the thesis' other fix: target first (closest feasible controls), then optimize from there;
-4. homotopy: walk the case parameters from nominal to the case, adapting the step.
+4. homotopy: walk the case parameters from nominal to the case, adapting the step;
+5. where none settles at the 10 s step though the targeter finds feasible controls (IPOPT
+   cycling between the kinks of the step's end state, a few lb apart on 4-sigma stress
+   cases), all of it again on the NLP at half the step, whose kinks are smaller (its
+   libraries are compiled at first use, ~2.5 min once per cache).
 
 A solve counts only if IPOPT reports success (or its acceptable level, for the model's
 piecewise-linear tables) and its end state meets eq. 4.9. A 10 s-step optimum misses eq. 4.9
@@ -27,13 +31,15 @@ with its constraints shifted by the measured (1 s re-flight - NLP) difference un
 re-flight meets the ranges. The thesis' "non-optimal" trap (a feasible solution some 600 lb
 worse, fig. 5.3) is detected by comparing the weight with the nominal optimum's first-order
 prediction for this case (the envelope theorem on the nominal's multipliers): a shortfall over
-NON_OPTIMAL_MARGIN_LB runs the other strategies and keeps the best.
+NON_OPTIMAL_MARGIN_LB runs the other strategies and keeps the best. Where the re-flight still
+misses, a Gauss-Newton polish on the check-step flight itself (`polish`, with the miss).
 
 Why one module of ~600 lines: the strategies and the re-flight refinement (`optimize_case`,
-`_homotopy`, `_refine`, `_polish`) drive `TableProblem` through a closure over its attempts
-and share its constants, `Controls` and the `Optimum` bookkeeping; moving them out of this
-module alone makes an import cycle, and the clean split (an `optimize/` package: the NLP, the
-strategies, the re-flight) moves the NLP construction, whose compiled-code rework is under way.
+`_homotopy`, `_refine`) drive `TableProblem` through a closure over its attempts and share
+its constants, `Controls` and the `Optimum` bookkeeping; moving them out of this module alone
+makes an import cycle, and the clean split (an `optimize/` package: the NLP, the strategies,
+the re-flight) moves the NLP construction, whose compiled-code rework is under way. The
+check-step miss and polish, on plain arrays, are `sim_core.methods.polish`.
 """
 
 import io
@@ -46,7 +52,9 @@ import casadi as ca
 import numpy as np
 
 from sim_core.compiled import codegen, disk_cache
+from sim_core.methods import polish
 from sim_core.methods.ipopt_options import ipopt_options
+from sim_core.methods.polish import REFINE_TOLERANCE, range_residuals
 from sim_core.models import constants as C
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables
@@ -64,22 +72,13 @@ NON_OPTIMAL_MARGIN_LB = 150.0
 HOMOTOPY_FIRST_STEP = 0.25
 HOMOTOPY_MIN_STEP = 1.0 / 64.0
 HOMOTOPY_MAX_SOLVES = 16
+FINE_STEP_FACTOR = 0.5  # the NLP step of `optimize_case`'s second try, as a part of dt_s
 REFINE_ITERATIONS = 4
-# residual outside the eq. 4.9 ranges accepted after refinement (nmi, nmi, ft, deg)
-REFINE_TOLERANCE = np.array([1e-4, 1e-4, 1.0, 1e-4])
 STALL_ITERATIONS = 20  # a run out of iterations accepted if stalled over these (`_stalled`)
 STALL_WEIGHT_LB = 1.0  # ... within this weight
 # ... and its last iterate feasible to this (scaled constraint violation: nmi, kft, deg; the
 # end-state check of `consider` to 1e-4 and the 1 s refinement follow)
 STALL_INFEASIBILITY = 1e-4
-POLISH_ITERATIONS = 6  # Gauss-Newton steps on the check-step flight (`_polish`)
-POLISH_STEP = 1e-4  # its finite-difference step (deg of alpha, hundreds of ft/s)
-# how far inside its range a polished target is aimed (nmi, nmi, ft, deg)
-POLISH_MARGIN = np.array([0.0025, 0.0025, 100.0, 0.01])
-# the targets a polish step holds even inside their ranges: the 0.01 nmi apsis ranges (the
-# altitude and flight path angle, wide ranges, are moved only when outside; holding all four
-# would ask for an orbit position the apsides and altitude already fix)
-POLISH_HELD = np.array([True, True, False, False])
 G_SCALE = np.array([1.0, 1.0, 1000.0, 1.0, 1000.0])  # nmi, nmi, kft, deg, kft/s
 W_SCALE_LB = 1.0e4
 T_SCALE_S = 100.0
@@ -110,6 +109,7 @@ class Attempt:
     iterations: int
     wall_time_s: float
     injected_weight_lb: float = float("nan")
+    infeasibility: float = float("nan")  # the last iterate's (IPOPT's inf_pr, scaled units)
 
 
 @dataclass
@@ -293,13 +293,6 @@ def nlp_parameters(case: Case, bias: np.ndarray | None = None) -> np.ndarray:
     return np.r_[case.initial_state(), case.parameters(), b]
 
 
-def range_residuals(g: np.ndarray) -> dict[str, float]:
-    """How far each target lies outside its eq. 4.9 range (0 inside) in its own unit."""
-    lo, hi = np.array(targets.LOWER), np.array(targets.UPPER)
-    miss = np.maximum(lo - g, 0.0) + np.maximum(g - hi, 0.0)
-    return {name: float(m) for name, m in zip(targets.NAMES, miss, strict=True)}
-
-
 @dataclass(frozen=True)
 class NominalOptimum:
     """The nominal optimum and its sensitivities, the warm start of every case."""
@@ -381,7 +374,47 @@ def optimize_case(
     check_step_s: float = 1.0,
     start: Controls | None = None,
 ) -> Optimum:
-    """Optimize one case; converged only if the `check_step_s` re-flight meets eq. 4.9."""
+    """Optimize one case; converged only if the `check_step_s` re-flight meets eq. 4.9.
+    Where that fails at dt_s though the targeter finds feasible controls, the case is solved
+    again at FINE_STEP_FACTOR * dt_s (`_finer_step_may_help`); its attempts follow dt_s's."""
+    opt = _optimize_at(case, aero, dt_s, check_step_s, start)
+    fine_s = FINE_STEP_FACTOR * dt_s
+    if opt.converged or fine_s < check_step_s or not _finer_step_may_help(opt):
+        return opt
+    fine = _optimize_at(case, aero, fine_s, check_step_s, start)
+    for step_s, attempts in ((dt_s, opt.attempts), (fine_s, fine.attempts)):
+        for a in attempts:
+            a.strategy = f"{step_s:g} s step: {a.strategy}"
+    fine.attempts = opt.attempts + fine.attempts
+    fine.iterations += opt.iterations
+    fine.solve_time_s += opt.solve_time_s
+    return fine
+
+
+def _finer_step_may_help(opt: Optimum) -> bool:
+    """Whether a failed `_optimize_at` had feasible controls (an optimum whose re-flight
+    missed, or a solve of the case itself, not a homotopy step short of it, that converged or
+    ended on an iterate feasible to STALL_INFEASIBILITY): then IPOPT ran out of iterations
+    cycling between the kinks of the step's end state (alpha-table hinges and the 3 g
+    throttle-down crossing RK4 stages as the controls move; at 4 sigma its iterates are ~4 lb
+    and a dual infeasibility of ~5e-2 apart: stress seed 1 of 256, case 16,
+    tests/data/optimize_stress_seed1_case16_of256.json), which a finer step shrinks. An
+    unreachable orbit has no feasible controls at any step."""
+    return opt.flight is not None or any(
+        a.success or a.infeasibility <= STALL_INFEASIBILITY
+        for a in opt.attempts
+        if not a.strategy.startswith("homotopy") or a.strategy == f"homotopy {1.0:.3f}"
+    )
+
+
+def _optimize_at(
+    case: Case,
+    aero: AeroTables | None,
+    dt_s: float,
+    check_step_s: float,
+    start: Controls | None,
+) -> Optimum:
+    """`optimize_case` at one NLP step dt_s [s]: the strategies, then the re-flight."""
     t_start = time.perf_counter()
     prob = problem(aero, dt_s)
     nom = nominal_optimum(aero, dt_s)
@@ -406,7 +439,9 @@ def optimize_case(
         ok = bool(stats["success"])
         if not ok and _stalled(stats):
             ok, status = True, status + " (stalled at a kink, feasible: accepted)"
+        inf_pr = (stats.get("iterations") or {}).get("inf_pr") or [float("nan")]
         a = Attempt(strategy, status, ok, int(stats["iter_count"]), wall)
+        a.infeasibility = float(inf_pr[-1])
         attempts.append(a)
         return z, ok
 
@@ -455,12 +490,18 @@ def optimize_case(
     w_step, z_best = best
     z_ref, raw_check = _refine(prob, run, z_best, p, case_p, x0, check_step_s)
     controls, _ = prob.controls(z_ref, p)
-    if raw_check.end_reason == "meco" and not _inside(raw_check):
+    if raw_check.end_reason == "meco" and not polish.inside(raw_check):
         t_polish = time.perf_counter()
-        controls, raw_check, steps = _polish(
-            prob.model, x0, case_p, controls, raw_check, check_step_s
+        u, raw_check, steps = polish.polish(
+            prob.model,
+            x0,
+            case_p,
+            np.r_[controls.alpha_table_deg, controls.meco_velocity_fps],
+            raw_check,
+            check_step_s,
         )
-        ok = _inside(raw_check)
+        controls = Controls(tuple(float(a) for a in u[:N_ALPHA]), float(u[N_ALPHA]))
+        ok = polish.inside(raw_check)
         attempts.append(
             Attempt(
                 f"polish at {check_step_s:g} s (Gauss-Newton)",
@@ -507,7 +548,8 @@ def _homotopy(
     run: Any, nom: NominalOptimum, p: np.ndarray, prob: TableProblem
 ) -> tuple[np.ndarray, bool]:
     """Walk the parameters from nominal to the case: the step doubles after a success and
-    halves after a failure (from HOMOTOPY_FIRST_STEP down to HOMOTOPY_MIN_STEP)."""
+    halves after a failure (from HOMOTOPY_FIRST_STEP down to HOMOTOPY_MIN_STEP). The halving
+    is of the step taken (clipped at the case), so no failed solve is repeated as is."""
     z, lam, step = nom.z, 0.0, HOMOTOPY_FIRST_STEP
     for _ in range(HOMOTOPY_MAX_SOLVES):
         target = min(1.0, lam + step)
@@ -519,7 +561,7 @@ def _homotopy(
             if lam >= 1.0:
                 return z, True
         else:
-            step *= 0.5
+            step = 0.5 * (target - lam)
             if step < HOMOTOPY_MIN_STEP:
                 break
     return z, False
@@ -572,57 +614,6 @@ def _stalled(stats: dict[str, Any]) -> bool:
         return False
     last = np.asarray(obj[-STALL_ITERATIONS:]) * W_SCALE_LB
     return bool(np.ptp(last) <= STALL_WEIGHT_LB and inf_pr[-1] <= STALL_INFEASIBILITY)
-
-
-def _inside(raw: flight.RawFlight) -> bool:
-    """Whether a flight's end state meets eq. 4.9 to the refinement tolerance."""
-    g = np.asarray(targets.TARGETS(raw.states[-1])).ravel()
-    return bool(np.all(np.array(list(range_residuals(g).values())) <= REFINE_TOLERANCE))
-
-
-def _polish(
-    model: flight.FlightModel,
-    x0: np.ndarray,
-    case_p: Any,
-    c: Controls,
-    raw: flight.RawFlight,
-    step_s: float,
-) -> tuple[Controls, flight.RawFlight, int]:
-    """Gauss-Newton on the check-step flight itself, for the cases defect correction leaves
-    outside the ranges: the shift (check-step minus NLP targets) is not a smooth function of
-    the controls, since the 10 s steps put the 3 g throttle-down and MECO inside different
-    steps as the controls move, and on some cases it jumps between two values, each sending
-    the next solution to the other side of the 0.01 nmi apsis ranges (thesis campaign seed 1,
-    cases 74 and 99: tests/data/optimize_refine_two_cycle_*.json). Each step flies the
-    controls and their finite-difference perturbations at `step_s` and takes the least-norm
-    control change that puts every target outside its range POLISH_MARGIN inside it (the
-    others held); the weight moves by the multipliers times that change, a few lb.
-    -> (controls, flight, steps taken); the input controls and flight when no step lands
-    inside."""
-    lo, hi = np.array(targets.LOWER), np.array(targets.UPPER)
-    scale = np.r_[np.ones(N_ALPHA), 100.0]  # deg, then hundreds of ft/s
-    u = np.r_[c.alpha_table_deg, c.meco_velocity_fps] / scale
-
-    def fly(uu: np.ndarray) -> tuple[flight.RawFlight, np.ndarray]:
-        v = uu * scale
-        r = model.fly(x0, np.radians(v[:N_ALPHA]), float(v[N_ALPHA]), case_p, step_s)
-        return r, np.asarray(targets.TARGETS(r.states[-1])).ravel()
-
-    g = np.asarray(targets.TARGETS(raw.states[-1])).ravel()
-    for step in range(1, POLISH_ITERATIONS + 1):
-        aim = np.clip(g, lo + POLISH_MARGIN, hi - POLISH_MARGIN)
-        rows = (aim != g) | POLISH_HELD
-        jac = np.column_stack(
-            [(fly(u + POLISH_STEP * e)[1] - g) / POLISH_STEP for e in np.eye(N_Z)]
-        )
-        u = u + np.linalg.lstsq(jac[rows], (aim - g)[rows], rcond=None)[0]
-        r, g = fly(u)
-        if r.end_reason != "meco":
-            break
-        if _inside(r):
-            v = u * scale
-            return Controls(tuple(float(a) for a in v[:N_ALPHA]), float(v[N_ALPHA])), r, step
-    return c, raw, step
 
 
 def _flight_result(

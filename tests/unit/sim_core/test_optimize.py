@@ -136,3 +136,39 @@ def test_the_kink_case_converges_in_the_box():
     opt = optimize.optimize_case(Case.model_validate_json(KINK_CASE.read_text()))
     assert opt.converged, opt.reason
     assert opt.flight.summary.in_target_box
+
+
+STRESS_CASE = Path(__file__).parents[2] / "data" / "optimize_stress_seed1_case16_of256.json"
+
+
+@pytest.mark.slow
+def test_a_stress_case_cycling_at_the_10s_step_converges_at_5s():
+    """Stress preset (4-sigma corners) seed 1 of 256, case 16 (drag high, the rest low): at
+    the 10 s step IPOPT cycles between kinks ~5 lb apart in every strategy; the targeter
+    finds feasible controls, so the case is solved again at 5 s, where it converges in the
+    box (each 5 s strategy at the same optimum, 36,668 lb). ~25 s."""
+    opt = optimize.optimize_case(Case.model_validate_json(STRESS_CASE.read_text()))
+    assert opt.converged, opt.reason
+    assert opt.flight.summary.in_target_box
+    coarse = [a for a in opt.attempts if a.strategy.startswith("10 s step: ")]
+    fine = [a for a in opt.attempts if a.strategy.startswith("5 s step: ")]
+    assert coarse and not any(a.success for a in coarse if "optimize" in a.strategy)
+    assert fine[0].strategy == "5 s step: warm start, full bounds" and fine[0].success
+    assert opt.flight.summary.injected_weight_lb == pytest.approx(36668.0, abs=20.0)
+
+
+NAN_CASE = Path(__file__).parents[2] / "data" / "optimize_stress_seed1_case34_of256.json"
+
+
+def test_a_stress_start_over_3g_gives_ipopt_finite_derivatives():
+    """Stress preset seed 1 of 256, case 34 (95,000 ft, 6,500 ft/s, CL x 1.4: q ~ 870 psf):
+    the aero force alone is over 3 g at the start, so the throttle is 0 there; its
+    derivatives must be finite, or IPOPT stops at its first iterate with
+    Invalid_Number_Detected in every strategy from the warm start (the case then failed)."""
+    prob = optimize.problem()
+    nom = optimize.nominal_optimum()
+    case = Case.model_validate_json(NAN_CASE.read_text())
+    p = optimize.nlp_parameters(case, nom.bias_1s)
+    _, stats, _, _ = prob.solve("optimize", nom.z, p, prob.bounds(nom.controls))
+    assert stats["return_status"] != "Invalid_Number_Detected"
+    assert stats["iter_count"] > 0
