@@ -196,12 +196,15 @@ def compiled_function(
     build: Callable[[], ca.Function | Sequence[ca.Function]],
     key: str = "",
     symbol: str | None = None,
+    compile: bool = True,
 ) -> ca.Function:
     """Function `symbol` (default: name) of library `name`: loaded from the cache if there,
     else built from build() (its first function is the one returned; the others, e.g. its
-    derivatives, go into the same library). Without a compiler: build()'s first function.
-    `key`: what else determines the code (e.g. an aero digest, a step count)."""
-    cc = compiler()
+    derivatives, go into the same library). Without a compiler, or with compile=False (a
+    rare fallback that `ascent build` does not build and no run should wait minutes for):
+    build()'s first function. `key`: what else determines the code (e.g. an aero digest, a
+    step count)."""
+    cc = compiler() if compile else None
     if cc is None:
         return _first(build())
     lib = library_path(name, key)
@@ -245,6 +248,7 @@ def compiled_nlpsol(
     opts: dict[str, Any],
     key: str = "",
     hess_nlp: NlpBuilder | None = None,
+    compile: bool = True,
 ) -> tuple[ca.Function, Any]:
     """IPOPT on compiled code: the NLP's f/g (with its reverse derivative), gradient,
     constraint Jacobian and Lagrangian Hessian as C (`compiled_function`), ~6x faster than
@@ -257,7 +261,8 @@ def compiled_nlpsol(
     `name`_grad_f, `name`_jac_g, `name`_hess_l and keyed by `key` (what else determines the
     NLP, e.g. an aero digest). `hess_nlp`: the same NLP built another way, for its Lagrangian
     Hessian only (through a step function, whose second derivatives are small C, while the
-    first derivatives keep the graph they are bit for bit from)."""
+    first derivatives keep the graph they are bit for bit from). compile=False: CasADi's
+    virtual machine (`compiled_function`)."""
     made: dict[str, Any] = {}
 
     def nlp_dict() -> dict[str, Any]:
@@ -271,7 +276,7 @@ def compiled_nlpsol(
         return made["base"]
 
     grad = LazyFunction(lambda: base().get_function("nlp_grad"))
-    if compiler() is None:
+    if not compile or compiler() is None:
         return base(), grad
 
     def fg() -> tuple[ca.Function, ca.Function]:

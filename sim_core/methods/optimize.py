@@ -21,8 +21,8 @@ Robustness without a person (what thesis 5.2 did by hand for 42 of 500 cases):
 4. homotopy: walk the case parameters from nominal to the case, adapting the step;
 5. where none settles at the 10 s step though the targeter finds feasible controls (IPOPT
    cycling between the kinks of the step's end state, a few lb apart on 4-sigma stress
-   cases), all of it again on the NLP at half the step, whose kinks are smaller (its
-   libraries are compiled at first use, ~2.5 min once per cache).
+   cases), all of it again on the NLP at half the step, whose kinks are smaller (on
+   CasADi's virtual machine, not compiled: `TableProblem.compiled`).
 
 A solve counts only if IPOPT reports success (or its acceptable level, for the model's
 piecewise-linear tables) and its end state meets eq. 4.9. A 10 s-step optimum misses eq. 4.9
@@ -72,6 +72,7 @@ NON_OPTIMAL_MARGIN_LB = 150.0
 HOMOTOPY_FIRST_STEP = 0.25
 HOMOTOPY_MIN_STEP = 1.0 / 64.0
 HOMOTOPY_MAX_SOLVES = 16
+DEFAULT_STEP_S = 10.0  # the NLP step [s] (compiled; README "Compiled code")
 FINE_STEP_FACTOR = 0.5  # the NLP step of `optimize_case`'s second try, as a part of dt_s
 REFINE_ITERATIONS = 4
 STALL_ITERATIONS = 20  # a run out of iterations accepted if stalled over these (`_stalled`)
@@ -139,6 +140,10 @@ class TableProblem:
     def __init__(self, aero: AeroTables | None, dt_s: float) -> None:
         self.model = flight.table_model(aero)
         self.dt_s = dt_s
+        # compiled at the default step only (what `ascent build` builds); the finer step of
+        # the rare second try runs on CasADi's virtual machine rather than make a run wait
+        # minutes for gcc or the cold build pay for what 1,000 thesis cases never use
+        self.compiled = dt_s == DEFAULT_STEP_S
         nominal = Case()
         raw = self.model.fly(
             nominal.initial_state(),
@@ -171,9 +176,15 @@ class TableProblem:
                 "table_end_state", [self._graph["z"], self._graph["p"]], [self._graph["x"]]
             ),
             self.key,
+            compile=self.compiled,
         )
         self.optimizer, self.lagrangian_grad = codegen.compiled_nlpsol(
-            "table_opt", self._optimize_nlp, self.opts, self.key, self._optimize_hess_nlp
+            "table_opt",
+            self._optimize_nlp,
+            self.opts,
+            self.key,
+            self._optimize_hess_nlp,
+            self.compiled,
         )
         self._targeter: ca.Function | None = None
 
@@ -233,7 +244,12 @@ class TableProblem:
         """Feasibility NLP: closest controls to a reference that meet the constraints."""
         if self._targeter is None:
             self._targeter, _ = codegen.compiled_nlpsol(
-                "table_target", self._target_nlp, self.opts, self.key, self._target_hess_nlp
+                "table_target",
+                self._target_nlp,
+                self.opts,
+                self.key,
+                self._target_hess_nlp,
+                self.compiled,
             )
         return self._targeter
 
@@ -282,7 +298,7 @@ class TableProblem:
 
 
 @cache
-def problem(aero: AeroTables | None = None, dt_s: float = 10.0) -> TableProblem:
+def problem(aero: AeroTables | None = None, dt_s: float = DEFAULT_STEP_S) -> TableProblem:
     """The NLP for (aero, step), built once per process."""
     return TableProblem(aero, dt_s)
 
@@ -306,7 +322,7 @@ class NominalOptimum:
 
 
 @cache
-def nominal_optimum(aero: AeroTables | None = None, dt_s: float = 10.0) -> NominalOptimum:
+def nominal_optimum(aero: AeroTables | None = None, dt_s: float = DEFAULT_STEP_S) -> NominalOptimum:
     """The nominal optimum: solved once, then read from the disk cache
     (`sim_core.compiled.disk_cache`, keyed by the sources, library versions, aero tables and
     step) by every process."""
@@ -370,7 +386,7 @@ def _solve_nominal(aero: AeroTables | None, dt_s: float) -> NominalOptimum:
 def optimize_case(
     case: Case,
     aero: AeroTables | None = None,
-    dt_s: float = 10.0,
+    dt_s: float = DEFAULT_STEP_S,
     check_step_s: float = 1.0,
     start: Controls | None = None,
 ) -> Optimum:
