@@ -172,8 +172,13 @@ def _finite(value: Any) -> Any:
 
 
 def _dumps(value: Any) -> str:
-    """Compact, strict JSON (never NaN or Infinity); unknown objects as their str()."""
-    return json.dumps(_finite(value), allow_nan=False, separators=(",", ":"), default=str)
+    """Compact, strict JSON (never NaN or Infinity); unknown objects as their str(). Plain
+    finite values are encoded as they are (a third of an MCAP log's encoding time is the
+    `_finite` walk); a non-finite float or a numpy value takes the walk."""
+    try:
+        return json.dumps(value, allow_nan=False, separators=(",", ":"))
+    except (ValueError, TypeError):
+        return json.dumps(_finite(value), allow_nan=False, separators=(",", ":"), default=str)
 
 
 def _number_schema(description: str) -> dict[str, Any]:
