@@ -131,6 +131,7 @@ class LocalExecutor:
         self._workers = max(1, workers or os.cpu_count() or 1)
         self._pool: ProcessPoolExecutor | None = None
         self._dead_since: float | None = None  # monotonic time a dead child was first seen
+        self._server_failed = False  # a start through the fork server failed: replace it
 
     @property
     def slots(self) -> int:
@@ -155,7 +156,8 @@ class LocalExecutor:
         except (EOFError, OSError) as exc:
             # submit spawns the replacement of a dead child through the fork server; a child
             # killed mid-handshake can take the fork server down with it (R1): the pool cannot
-            # start processes, which is a broken pool (the fork server restarts with the next)
+            # start processes, which is a broken pool, and restart() replaces the server too
+            self._server_failed = True
             raise BrokenProcessPool(f"cannot start a pool process: {exc!r}") from exc
 
     def failure_kind(self, exc: BaseException) -> FailureKind:
@@ -194,7 +196,37 @@ class LocalExecutor:
 
     def restart(self) -> None:
         self.close()
+        if self._server_failed:
+            _replace_fork_server()
+            self._server_failed = False
         self._pool = self._new_pool()
+
+
+def _replace_fork_server() -> None:
+    """Kill and reap this process's fork server, so that the next pool starts a new one. A
+    server that failed to start a child (one SIGKILLed mid-handshake, R1) dies, but until it
+    is reaped `multiprocessing` takes it for alive and keeps connecting to its closed socket
+    ("Connection refused"), so a rebuilt pool could not start a process either. Private but
+    stable attributes of `multiprocessing.forkserver` (Python 3.9-3.13)."""
+    from multiprocessing import forkserver
+
+    server: Any = getattr(forkserver, "_forkserver", None)
+    pid = getattr(server, "_forkserver_pid", None)
+    if server is None or pid is None:
+        return
+    with server._lock:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+        with contextlib.suppress(ChildProcessError):
+            os.waitpid(pid, 0)
+        with contextlib.suppress(OSError, TypeError):
+            os.close(server._forkserver_alive_fd)
+        address = server._forkserver_address
+        if isinstance(address, str) and not address.startswith("\0"):
+            with contextlib.suppress(OSError):
+                os.unlink(address)
+        server._forkserver_pid = server._forkserver_address = None
+        server._forkserver_alive_fd = None
 
 
 # --- a Dask cluster ----------------------------------------------------------------------------

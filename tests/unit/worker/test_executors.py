@@ -79,3 +79,38 @@ def test_cli_refuses_a_bad_executor_without_traceback(tmp_path):
     assert p.returncode == 2
     assert "field executor" in p.stderr and "dask://HOST:PORT" in p.stderr
     assert "Traceback" not in p.stderr
+
+
+_DEAF_FORK_SERVER = """
+import os
+from concurrent.futures.process import BrokenProcessPool
+from multiprocessing import forkserver
+
+from worker.executors import LocalExecutor
+
+ex = LocalExecutor(1)
+ex.start()
+assert ex.submit(pow, 2, 3, key="a").result(timeout=120) == 8
+# the fork server alive but deaf: what a pool child SIGKILLed mid-start left behind in CI (R1),
+# a server dying with its socket gone and its pid not yet reaped, which multiprocessing
+# keeps using ("Connection refused")
+os.unlink(forkserver._forkserver._forkserver_address)
+ex.restart()
+try:  # the worker loop's path (Worker._submit): a broken pool is rebuilt, the run submitted again
+    fut = ex.submit(pow, 2, 4, key="b")
+except BrokenProcessPool:
+    ex.restart()
+    fut = ex.submit(pow, 2, 4, key="b")
+assert fut.result(timeout=120) == 16
+ex.close()
+print("recovered")
+"""
+
+
+def test_local_pool_recovers_from_a_deaf_fork_server():
+    """A fork server that no longer answers (R1 in CI: `ConnectionRefusedError` on the
+    resubmit after a rebuild took the worker down) is replaced by the pool's rebuild."""
+    out = subprocess.run(
+        [sys.executable, "-c", _DEAF_FORK_SERVER], capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0 and "recovered" in out.stdout, out.stderr
