@@ -34,7 +34,13 @@ from pathlib import Path
 
 import numpy as np
 
-from sim_core.methods.nn.guidance import DEFAULT_MODEL_PATH, THESIS, NNOptions, fly_nn
+from sim_core.methods.nn.guidance import (
+    DEFAULT_MODEL_PATH,
+    HANDOVER_KEY,
+    THESIS,
+    NNOptions,
+    fly_nn,
+)
 from sim_core.methods.nn.model import NNModel, load_model, save_model
 from sim_core.methods.optimize import optimize_case
 from sim_core.methods.pc import GuidanceFailed
@@ -121,7 +127,7 @@ def _stress(models: dict[str, NNModel]) -> list[str]:
                 s = r.summary
                 orbit += s.perigee_altitude_nmi > 0.0 and np.isfinite(s.apogee_altitude_nmi)
                 inside += s.in_target_box
-                guarded += any(e.get("phase") == "pc" for e in r.details["guidance"])
+                guarded += HANDOVER_KEY in r.details
             rows.append(
                 f"{mname[:14]:14s} {vname:10s} stress ({len(cases)} cases at "
                 f"{STRESS_SIGMA:g} sigma): orbit {orbit}, in box {inside}, guard {guarded}"
@@ -195,7 +201,7 @@ def main() -> None:
                 if s.perigee_altitude_nmi > 0.0 and np.isfinite(s.apogee_altitude_nmi):
                     orbit += 1
                 inside += s.in_target_box
-                guarded += any(e.get("phase") == "pc" for e in r.details["guidance"])
+                guarded += HANDOVER_KEY in r.details
                 gaps.append(optimum[k] - s.injected_weight_lb)
                 per.append(s.perigee_altitude_nmi - PERIGEE_MID_NMI)
                 apo.append(s.apogee_altitude_nmi - APOGEE_MID_NMI)

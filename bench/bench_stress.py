@@ -68,7 +68,7 @@ def main() -> None:
                 res[m].append((k, s.in_target_box, w_opt - w, wall, handed, ""))
                 tag = "in " if s.in_target_box else "OUT"
                 gap = "" if m == "optimize" else f" {w_opt - w:7.1f} lb"
-                line.append(f"{m} {tag}{gap}{' (to pc)' if handed else ''} {wall:5.2f} s")
+                line.append(f"{m} {tag}{gap}{' (handed over)' if handed else ''} {wall:5.2f} s")
             except RunFailed as exc:
                 res[m].append((k, False, np.nan, time.perf_counter() - t, False, exc.reason))
                 line.append(f"{m} FAILED ({exc.reason})")
@@ -84,7 +84,7 @@ def main() -> None:
             else (f"; below paired optimum: mean {np.mean(gaps):.1f} lb, max {np.max(gaps):.1f} lb")
         )
         print(
-            f"{m}: in box {inside}/{len(rows)}{gap}; hand-overs to pc "
+            f"{m}: in box {inside}/{len(rows)}{gap}; hand-overs "
             f"{sum(r[4] for r in rows)}; wall per case median "
             f"{statistics.median(r[3] for r in rows):.2f} s"
         )

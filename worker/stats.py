@@ -4,7 +4,7 @@ One function serves the CLI table, the HTML report and the service's /stats: suc
 inside-box shares, injected-weight statistics, the paired gap to the case's optimum (same case
 index, method `optimize`; of the methods registered `paired`) in weight and in equivalent
 delta-v (Isp g0 ln(W_opt / W)), apsides errors from the middle of the eq. 4.9 ranges, wall
-time per run, and how many runs the NN's domain guard handed to the predictor-corrector (done
+time per run, and how many runs the NN's domain guard handed over (to pc-optimal or pc; done
 runs: details key HANDOVER_KEY; failed runs: their reason), so a user sees how often the NN
 really flew.
 """
@@ -67,7 +67,7 @@ def _f(x: float) -> float:
 
 
 def _handed_over(r: sa.Row) -> bool:
-    """Did the NN's domain guard hand this run to the predictor-corrector?"""
+    """Did the NN's domain guard hand this run over (to pc-optimal or pc)?"""
     if r.status == RunStatus.DONE:
         return r.handover_s is not None
     return HANDOVER_NOTE in (r.failure_reason or "")

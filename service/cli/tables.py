@@ -58,7 +58,7 @@ TABLE_COLUMNS = (  # (header, MethodStats field, format)
     ("gap opt", "paired_gap_mean_lb", "8.1f"),
     ("dV loss", "paired_dv_loss_mean_fps", "7.1f"),
     ("s/run", "wall_time_mean_s", "7.3f"),
-    ("to pc", "domain_guard_handovers", "5d"),
+    ("handed", "domain_guard_handovers", "6d"),
 )
 
 
@@ -87,7 +87,7 @@ def campaign_table(engine: Any, campaign_id: int) -> str:
     lines.append(
         "W: injected weight [lb] of done runs; gap opt / dV loss: mean paired "
         "shortfall against optimize on the same case [lb] / [ft/s]; s/run: wall time "
-        "per run; to pc: runs the NN's domain guard handed to the "
+        "per run; handed: runs the NN's domain guard handed over to pc-optimal or the "
         "predictor-corrector"
     )
     return "\n".join(lines)

@@ -49,9 +49,9 @@ def test_handovers_counted_per_method(store):
     assert stats["nn"].domain_guard_handovers == 1
     assert stats["nn-thesis"].domain_guard_handovers == 0  # the thesis' module has no guard
     table = campaign_table(store.engine, cid)
-    assert "to pc" in table.splitlines()[0]
+    assert "handed" in table.splitlines()[0]
     nn_row = next(ln for ln in table.splitlines() if ln.split()[:1] == ["nn"])
-    assert nn_row.split()[13] == "1"  # method, 12 figures, then "to pc"
+    assert nn_row.split()[13] == "1"  # method, 12 figures, then "handed"
     details = store.rows(
         "SELECT details FROM runs WHERE campaign_id = :c AND method = 'nn'", c=cid
     )[0][0]

@@ -110,7 +110,7 @@ const STAT_COLUMNS = [ // [MethodStats key, header, unit, digits]; W: injected w
   ["perigee_error_max_nmi", "perigee err.", "nmi", 3],
   ["apogee_error_max_nmi", "apogee err.", "nmi", 3],
   ["wall_time_mean_s", "wall time", "s/run", 2],
-  ["domain_guard_handovers", "handed to pc", "runs", 0], // the NN's domain guard
+  ["domain_guard_handovers", "handed over", "runs", 0], // the NN's domain guard
 ];
 
 async function refreshStats() {

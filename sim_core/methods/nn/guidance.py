@@ -37,18 +37,22 @@ Beyond the thesis (`NNOptions`; `THESIS` switches them off):
   vehicle then flies the nominal's pitch fit open loop: at 4 sigma of thrust or aero the
   states stay inside the tube for a minute or more while the weight drains; 4,000-7,000 lb
   lost on stress cases 15, 62, 126 before the tube caught it; the cuts of a start far from
-  the nominal last a few seconds), is flown by the predictor-corrector from there on
-  (pc.pc_loop, warm-started from the event sequence's optimum from that state,
-  `pc.replan`), instead of trusting an extrapolating network (the thesis' 1.8% that
-  diverged to the feasibility bounds).
+  the nominal last a few seconds), is flown by pc-optimal from there on
+  (`pc_optimal.pco_loop`, its first law IPOPT's optimum from that state, `_hand_over`;
+  on stress cases 17, 62 and a 4-sigma start it lands 338, 71 and 1,104 lb heavier than the
+  predictor-corrector did), or by the predictor-corrector (pc.pc_loop, warm-started from the
+  event sequence's optimum from that state, `pc.replan`) if that first solve fails, instead
+  of trusting an extrapolating network (the thesis' 1.8% that diverged to the feasibility
+  bounds).
 
 details["guidance"]: one entry per interval: time_s, phase ("net1", "net2", "closing",
-"retarget", "pc"; after "pc", pc's entries), pitch_command_deg, predicted_time_to_go_s,
-meco_velocity_command_fps, feasibility (True if the command was replaced), domain (net 1's
-tube distance), retarget_burn_s (burn time left).
+"retarget", "handover"; after "handover", the entries of the method it handed to),
+pitch_command_deg, predicted_time_to_go_s, meco_velocity_command_fps, feasibility (True if
+the command was replaced), domain (net 1's tube distance), retarget_burn_s (burn time left).
 details["domain_guard_handover_time_s"] (HANDOVER_KEY): when the domain guard handed the flight
-to the predictor-corrector, absent if it never did (the hand-over's guidance entry says why:
-"handover_cause" "domain" or "feasibility"); a failure after a hand-over says so.
+over, absent if it never did (the hand-over's guidance entry says why, "handover_cause"
+"domain" or "feasibility", to which method, "handover_to" "pc-optimal" or "pc", and how the
+first solve went, "handover_solve"); a failure after a hand-over says so.
 """
 
 import math
@@ -62,7 +66,7 @@ import casadi as ca
 import numpy as np
 
 from sim_core.compiled import codegen
-from sim_core.methods import pc
+from sim_core.methods import pc, pc_optimal
 from sim_core.methods.nn.model import NNModel, load_model
 from sim_core.methods.nn.training_set import GUIDANCE_INTERVAL_S, SWITCH_TIME_TO_GO_S
 from sim_core.methods.pc import GuidanceFailed, Segment
@@ -99,7 +103,7 @@ FEASIBILITY_HANDOVER_S = 10.0
 MAX_INTERVALS = 1000
 # a domain-guard hand-over: details[HANDOVER_KEY] is its time [s]; a failure after it says so
 HANDOVER_KEY = "domain_guard_handover_time_s"
-HANDOVER_NOTE = "after the domain guard handed over to pc"
+HANDOVER_NOTE = "after the domain guard handed over"
 RETARGET_MIN_S = 0.1  # shortest burn time of a closing re-target
 RETARGET_FINAL_S = 3.0  # with less burn time left, the last re-target is flown to MECO
 
@@ -183,7 +187,7 @@ def fly_nn(
     v_meco = math.inf
     phase = "net1"
     held: tuple[Retarget, float] | None = None  # the last closing re-target and its time [s]
-    handover_s: float | None = None  # when the domain guard handed the flight to pc [s]
+    handover_s: float | None = None  # when the domain guard handed the flight over [s]
     cut_since: float | None = None  # since when net 1's commands are cut by the feasibility check
     end = ""
 
@@ -235,14 +239,17 @@ def fly_nn(
         distrusted = "domain" if domain > DOMAIN_LIMIT else "feasibility" if cut_long else ""
         if phase == "net1" and options.domain_guard and distrusted:
             pitch, _ = feasible(t, math.inf)  # the thesis' fallback: the nominal pitch fit
-            entry |= {"phase": "pc", "domain": domain, "pitch_command_deg": pitch}
+            entry |= {"phase": "handover", "domain": domain, "pitch_command_deg": pitch}
             entry["handover_cause"] = distrusted
             log.append(entry)
             handover_s = t
             try:
-                end = _pc_from_here(x, pitch * C.DEG, p_true, step_s, aero, segments, log)
+                end = _hand_over(x, pitch * C.DEG, p_true, step_s, aero, segments, log)
             except GuidanceFailed as exc:
-                raise GuidanceFailed(f"{HANDOVER_NOTE} at t = {t:.1f} s: {exc.reason}") from exc
+                to = entry.get("handover_to", "pc")
+                raise GuidanceFailed(
+                    f"{HANDOVER_NOTE} to {to} at t = {t:.1f} s: {exc.reason}"
+                ) from exc
             break
         if phase == "net1":
             end = command(entry, "net1", pitch, dtg, feasibility=cut, domain=domain)
@@ -350,6 +357,41 @@ def retarget(
         float(ev.g[2]),
         nt.iterations,
     )
+
+
+def _hand_over(
+    x: np.ndarray,
+    theta_rad: float,
+    p_true: tuple[ca.DM, ca.DM],
+    step_s: float,
+    aero: AeroTables | None,
+    segments: list[Segment],
+    log: list[dict[str, Any]],
+) -> str:
+    """Domain-guard recovery from x to MECO, theta flown during the first interval: pc-optimal
+    (`pc_optimal.pco_loop`), its first law IPOPT's optimum from the nominal law advanced to
+    the current time (the guess check and the wide-bounds retry of `optimize_interval`); if
+    that solve fails, the predictor-corrector (`_pc_from_here`). The hand-over's guidance entry
+    says which ("handover_to": "pc-optimal" or "pc") and how its first solve went. -> the
+    end reason."""
+    t = float(x[7])
+    dtg = pc.guidance_interval(t)
+    il = pc_optimal.optimal_inner_loop(aero)
+    law = pc_optimal.shift_law(pc_optimal.nominal_law(aero), t + dtg)
+    res, recoveries = pc_optimal.optimize_interval(il, x, theta_rad, theta_rad, dtg, law, False)
+    log[-1]["handover_solve"] = {"status": res.status, "iterations": res.iterations} | (
+        {"recoveries": recoveries} if recoveries else {}
+    )
+    if not res.converged:
+        log[-1]["handover_to"] = "pc"
+        return _pc_from_here(x, theta_rad, p_true, step_s, aero, segments, log)
+    log[-1]["handover_to"] = "pc-optimal"
+    states, entries, end = pc_optimal.pco_loop(
+        x, (theta_rad, theta_rad, dtg), res.law, p_true, step_s, aero
+    )
+    segments.extend(states)
+    log.extend(entries)
+    return end
 
 
 def _pc_from_here(

@@ -10,6 +10,7 @@ import math
 import time
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from sim_core.methods.pc import (
@@ -69,16 +70,48 @@ def fly_pc_optimal(
     il.lam_g, il.hessian = lam_g.copy(), hessian.copy()  # every flight starts the same way
     t_start = time.perf_counter()
     p_true = flight.split_parameters(case.parameters())
-    x = case.initial_state()
     dtg = guidance_interval(0.0)
     pa, pb = law_pitch(law[:-1], law[-1], 0.0), law_pitch(law[:-1], law[-1], dtg)
-    law = shift_law(law, dtg)
+    segments, log, end = pco_loop(
+        case.initial_state(),
+        (pa, pb, dtg),
+        shift_law(law, dtg),
+        p_true,
+        step_s,
+        aero,
+        reoptimize_every,
+        hessian_every,
+    )
+    if end != "meco":
+        x = segments[-1][0][-1]
+        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
+    return segments_result("pc-optimal", segments, end, p_true, aero, log, step_s, t_start)
+
+
+def pco_loop(
+    x: np.ndarray,
+    interval: tuple[float, float, float],
+    law: np.ndarray,
+    p_true: tuple[ca.DM, ca.DM],
+    step_s: float,
+    aero: AeroTables | None,
+    reoptimize_every: int = OPT_REOPTIMIZE_EVERY,
+    hessian_every: int = OPT_HESSIAN_EVERY,
+) -> tuple[list[Segment], list[dict[str, Any]], str]:
+    """The guidance loop of `fly_pc_optimal` from state x: interval = (pitch at its start,
+    pitch at its end [rad], its length dtg [s]) is flown first, `law` (nodes [rad], T [s],
+    starting after it) warm-starts its solve, which re-targets from the inner loop's current
+    multipliers and Hessian (`OptimalInnerLoop.lam_g`, `.hessian`: set them first).
+    -> (outer-loop segments (states, pitch per state), guidance history, end reason)."""
+    il = optimal_inner_loop(aero)
+    pa, pb, dtg = interval
     v_meco = float("inf")
     segments: list[Segment] = []
     log: list[dict[str, Any]] = []
     failed = 0
-    since_ipopt = since_hessian = 1  # the nominal optimum: the interval before the first
+    since_ipopt = since_hessian = 1  # the warm start's optimum: the interval before the first
     end = ""
+
     for _ in range(MAX_INTERVALS):
         t = float(x[7])
         t0 = time.perf_counter()
@@ -160,6 +193,4 @@ def fly_pc_optimal(
         law = shift_law(law, dtg)
     else:
         end = "time_limit"
-    if end != "meco":
-        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
-    return segments_result("pc-optimal", segments, end, p_true, aero, log, step_s, t_start)
+    return segments, log, end

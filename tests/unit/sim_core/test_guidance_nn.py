@@ -37,7 +37,7 @@ def test_nominal_flight_within_a_tenth_of_a_percent_of_the_optimum_and_in_the_bo
     assert s.end_reason == "meco" and s.in_target_box
     assert abs(s.injected_weight_lb - NOMINAL_OPTIMUM_LB) < 1e-3 * NOMINAL_OPTIMUM_LB
     phases = [e["phase"] for e in r.details["guidance"]]
-    assert phases[0] == "net1" and phases[-1] == "retarget" and "pc" not in phases
+    assert phases[0] == "net1" and phases[-1] == "retarget" and "handover" not in phases
 
 
 def test_thesis_variant_reaches_orbit_near_the_optimum(model):
@@ -70,11 +70,12 @@ def test_closing_retarget_meets_the_apsides_from_ten_seconds_out(model):
     assert 374_000.0 < rt.altitude_ft < 381_000.0
 
 
-def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector():
+def test_far_out_of_domain_case_is_handed_to_pc_optimal():
     """A 4-sigma initial state (high, fast, shallow) that leaves the thesis' 1-sigma training
-    tube: the thesis' NN drifts off (outside the box), the guard hands it to the
-    predictor-corrector (its commands cut by the feasibility check for 10 s), which takes it
-    into the box; the run says when."""
+    tube: the thesis' NN drifts off (outside the box), the guard hands it to pc-optimal (its
+    commands cut by the feasibility check for 10 s), which takes it into the box 1,104 lb
+    heavier than the predictor-corrector did from the same hand-over (50,393 lb); the run
+    says when and to which method."""
     model = load_model(nn_guidance.model_path("thesis-1sigma"))
     assert model.meta["sigma_scale"] == 1.0
     case = Case(altitude_gd_ft=175_000.0, velocity_r_fps=6_500.0, flight_path_r_deg=2.5)
@@ -82,10 +83,13 @@ def test_far_out_of_domain_case_is_handed_to_the_predictor_corrector():
     assert not thesis.summary.in_target_box
     r = nn_guidance.fly_nn(case, model)
     g = r.details["guidance"]
-    first = next(e for e in g if e.get("phase") == "pc")
+    first = next(e for e in g if e.get("phase") == "handover")
     # the first cue: net 1's commands cut for 10 s in a row, before the state left the tube
     assert first["handover_cause"] == "feasibility" and first["time_s"] > 0.0
+    assert first["handover_to"] == "pc-optimal"
+    assert first["handover_solve"]["status"] == "Solve_Succeeded"
     assert r.summary.end_reason == "meco" and r.summary.in_target_box
+    assert r.summary.injected_weight_lb > 51_000.0
     assert r.details[nn_guidance.HANDOVER_KEY] == first["time_s"]
 
 
@@ -138,7 +142,9 @@ def test_long_feasibility_cuts_hand_over_and_save_the_weight(model):
         (DATA / "nn_stress_seed1_case62_of256_feasibility_handover.json").read_text()
     )
     r = nn_guidance.fly_nn(case, model)
-    handover = next(e for e in r.details["guidance"] if e.get("phase") == "pc")
+    handover = next(e for e in r.details["guidance"] if e.get("phase") == "handover")
     assert handover["handover_cause"] == "feasibility" and handover["domain"] < 1.0
     assert r.details[nn_guidance.HANDOVER_KEY] == pytest.approx(100.0)
-    assert r.summary.in_target_box and r.summary.injected_weight_lb > 54_000.0
+    assert handover["handover_to"] == "pc-optimal"
+    # pc from the same hand-over: 54,178 lb; pc-optimal from staging: 54,162 lb
+    assert r.summary.in_target_box and r.summary.injected_weight_lb > 54_200.0
