@@ -33,17 +33,18 @@ Beyond the thesis (`NNOptions`; `THESIS` switches them off):
 * `domain_guard`: net 1's training domain is a tube along the training trajectories
   (`nn.model.DomainTube`: the range of altitude, flight path angle and weight in each band
   of relative velocity). A state further than DOMAIN_LIMIT outside it before the switch, or
-  net 1's commands cut by the feasibility check for FEASIBILITY_HANDOVER_S in a row (the
-  vehicle then flies the nominal's pitch fit open loop: at 4 sigma of thrust or aero the
-  states stay inside the tube for a minute or more while the weight drains; 4,000-7,000 lb
-  lost on stress cases 15, 62, 126 before the tube caught it; the cuts of a start far from
-  the nominal last a few seconds), is flown by pc-optimal from there on
-  (`pc_optimal.pco_loop`, its first law IPOPT's optimum from that state, `_hand_over`;
-  on stress cases 17, 62 and a 4-sigma start it lands 338, 71 and 1,104 lb heavier than the
-  predictor-corrector did), or by the predictor-corrector (pc.pc_loop, warm-started from the
-  event sequence's optimum from that state, `pc.replan`) if that first solve fails, instead
-  of trusting an extrapolating network (the thesis' 1.8% that diverged to the feasibility
-  bounds).
+  a net 1 command the feasibility check has to cut (the networks are extrapolating), is
+  flown by pc-optimal from there on (`pc_optimal.pco_loop`, its first law IPOPT's optimum
+  from that state, `_hand_over`), or by the predictor-corrector (pc.pc_loop, warm-started
+  from the event sequence's optimum from that state, `pc.replan`) if that first solve
+  fails, instead of trusting an extrapolating network (the thesis' 1.8% that diverged to the
+  feasibility bounds). Measured on the stress preset (README, "stress"): flying the
+  nominal's pitch fit while net 1 is cut and handing over only after 10 s of cuts in a row
+  lost 109 lb mean against each case's optimum, 101-108 lb after 1-3 s, 90 lb at the first
+  cut (at 4 sigma of thrust or aero the states stay inside the tube for a minute or more
+  while the fit's open-loop pitch drains the weight); handing over to pc-optimal rather
+  than pc landed stress cases 17 and 62 and a 4-sigma start 338, 71 and 1,104 lb heavier.
+  On the thesis' 1-sigma cases no command is cut.
 
 details["guidance"]: one entry per interval: time_s, phase ("net1", "net2", "closing",
 "retarget", "handover"; after "handover", the entries of the method it handed to),
@@ -98,8 +99,6 @@ def model_path(name_or_path: str | Path | None) -> Path:
 
 FEASIBILITY_BOUND_DEG = 10.0
 DOMAIN_LIMIT = 2.0  # tube widths outside net 1's training tube beyond which it is not trusted
-# net 1's commands cut by the feasibility check this long in a row: not trusted either [s]
-FEASIBILITY_HANDOVER_S = 10.0
 MAX_INTERVALS = 1000
 # a domain-guard hand-over: details[HANDOVER_KEY] is its time [s]; a failure after it says so
 HANDOVER_KEY = "domain_guard_handover_time_s"
@@ -188,7 +187,6 @@ def fly_nn(
     phase = "net1"
     held: tuple[Retarget, float] | None = None  # the last closing re-target and its time [s]
     handover_s: float | None = None  # when the domain guard handed the flight over [s]
-    cut_since: float | None = None  # since when net 1's commands are cut by the feasibility check
     end = ""
 
     def feasible(t: float, pitch_deg: float) -> tuple[float, bool]:
@@ -234,9 +232,7 @@ def fly_nn(
             phase = "net2"
         domain = model.tube.distance(f[:4])
         pitch, cut = feasible(t, pitch1)
-        cut_since = (t if cut_since is None else cut_since) if cut else None
-        cut_long = cut_since is not None and t - cut_since >= FEASIBILITY_HANDOVER_S - 1e-9
-        distrusted = "domain" if domain > DOMAIN_LIMIT else "feasibility" if cut_long else ""
+        distrusted = "domain" if domain > DOMAIN_LIMIT else "feasibility" if cut else ""
         if phase == "net1" and options.domain_guard and distrusted:
             pitch, _ = feasible(t, math.inf)  # the thesis' fallback: the nominal pitch fit
             entry |= {"phase": "handover", "domain": domain, "pitch_command_deg": pitch}

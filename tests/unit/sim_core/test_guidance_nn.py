@@ -72,10 +72,10 @@ def test_closing_retarget_meets_the_apsides_from_ten_seconds_out(model):
 
 def test_far_out_of_domain_case_is_handed_to_pc_optimal():
     """A 4-sigma initial state (high, fast, shallow) that leaves the thesis' 1-sigma training
-    tube: the thesis' NN drifts off (outside the box), the guard hands it to pc-optimal (its
-    commands cut by the feasibility check for 10 s), which takes it into the box 1,104 lb
-    heavier than the predictor-corrector did from the same hand-over (50,393 lb); the run
-    says when and to which method."""
+    tube: the thesis' NN drifts off (outside the box), the guard hands it to pc-optimal at
+    net 1's first command (cut by the feasibility check), which takes it into the box over
+    1,100 lb heavier than the predictor-corrector after 10 s of cuts did (the rule before:
+    50,393 lb); the run says when and to which method."""
     model = load_model(nn_guidance.model_path("thesis-1sigma"))
     assert model.meta["sigma_scale"] == 1.0
     case = Case(altitude_gd_ft=175_000.0, velocity_r_fps=6_500.0, flight_path_r_deg=2.5)
@@ -84,8 +84,9 @@ def test_far_out_of_domain_case_is_handed_to_pc_optimal():
     r = nn_guidance.fly_nn(case, model)
     g = r.details["guidance"]
     first = next(e for e in g if e.get("phase") == "handover")
-    # the first cue: net 1's commands cut for 10 s in a row, before the state left the tube
-    assert first["handover_cause"] == "feasibility" and first["time_s"] > 0.0
+    # the first cue: net 1's first command is cut, before the state leaves the tube
+    assert first["handover_cause"] == "feasibility" and first["time_s"] == 0.0
+    assert first["domain"] < nn_guidance.DOMAIN_LIMIT
     assert first["handover_to"] == "pc-optimal"
     assert first["handover_solve"]["status"] == "Solve_Succeeded"
     assert r.summary.end_reason == "meco" and r.summary.in_target_box
@@ -136,15 +137,14 @@ def test_long_feasibility_cuts_hand_over_and_save_the_weight(model):
     """Stress case 62: from t = 90 s net 1's commands are cut by the feasibility check (more
     than 10 deg off the nominal's pitch fit) and the vehicle flies the fit open loop, inside
     net 1's tube, until the tube caught it at t = 178 s: 46,984 lb, 7,178 lb below
-    pc-optimal's 54,162 lb on the case. Cuts for FEASIBILITY_HANDOVER_S in a row now hand
-    over (t = 100 s)."""
+    pc-optimal's 54,162 lb on the case. The first cut now hands over, to pc-optimal (after
+    10 s of cuts, to pc: 54,178 lb)."""
     case = Case.model_validate_json(
         (DATA / "nn_stress_seed1_case62_of256_feasibility_handover.json").read_text()
     )
     r = nn_guidance.fly_nn(case, model)
     handover = next(e for e in r.details["guidance"] if e.get("phase") == "handover")
     assert handover["handover_cause"] == "feasibility" and handover["domain"] < 1.0
-    assert r.details[nn_guidance.HANDOVER_KEY] == pytest.approx(100.0)
+    assert r.details[nn_guidance.HANDOVER_KEY] == pytest.approx(90.0)
     assert handover["handover_to"] == "pc-optimal"
-    # pc from the same hand-over: 54,178 lb; pc-optimal from staging: 54,162 lb
-    assert r.summary.in_target_box and r.summary.injected_weight_lb > 54_200.0
+    assert r.summary.in_target_box and r.summary.injected_weight_lb > 54_300.0
