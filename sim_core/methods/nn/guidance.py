@@ -367,55 +367,41 @@ def _hand_over(
     """Domain-guard recovery from x to MECO, theta flown during the first interval: pc-optimal
     (`pc_optimal.pco_loop`), its first law IPOPT's optimum from the nominal law advanced to
     the current time (the guess check and the wide-bounds retry of `optimize_interval`); if
-    that solve fails, the predictor-corrector (`_pc_from_here`). The hand-over's guidance entry
-    says which ("handover_to": "pc-optimal" or "pc") and how its first solve went. -> the
-    end reason."""
+    that solve fails, the predictor-corrector, warm-started from the event sequence's optimum
+    from x (`pc.replan`, from its nominal solution advanced to the current time and a few
+    level guesses): the networks may have left the vehicle far from anything the nominal's
+    warm start reaches. The hand-over's guidance entry says which ("handover_to":
+    "pc-optimal" or "pc"), how its first solve went ("handover_solve") and, for pc, what the
+    re-plan found ("replan"). -> the end reason."""
     t = float(x[7])
     dtg = pc.guidance_interval(t)
     il = pc_optimal.optimal_inner_loop(aero)
     law = pc_optimal.shift_law(pc_optimal.nominal_law(aero), t + dtg)
     res, recoveries = pc_optimal.optimize_interval(il, x, theta_rad, theta_rad, dtg, law, False)
-    log[-1]["handover_solve"] = {"status": res.status, "iterations": res.iterations} | (
+    entry = log[-1]
+    entry["handover_solve"] = {"status": res.status, "iterations": res.iterations} | (
         {"recoveries": recoveries} if recoveries else {}
     )
-    if not res.converged:
-        log[-1]["handover_to"] = "pc"
-        return _pc_from_here(x, theta_rad, p_true, step_s, aero, segments, log)
-    log[-1]["handover_to"] = "pc-optimal"
-    states, entries, end = pc_optimal.pco_loop(
-        x, (theta_rad, theta_rad, dtg), res.law, p_true, step_s, aero
-    )
+    if res.converged:
+        entry["handover_to"] = "pc-optimal"
+        states, entries, end = pc_optimal.pco_loop(
+            x, (theta_rad, theta_rad, dtg), res.law, p_true, step_s, aero
+        )
+    else:
+        entry["handover_to"] = "pc"
+        nom = pc.nominal_solution(aero)
+        z, entry["replan"] = pc.replan(x, theta_rad, dtg, _advanced(nom.z, t + dtg, dtg), aero)
+        states, entries, end = pc.pc_loop(x, theta_rad, z, nom.c4_fps, p_true, step_s, aero)
     segments.extend(states)
     log.extend(entries)
     return end
 
 
-def _pc_from_here(
-    x: np.ndarray,
-    theta_rad: float,
-    p_true: tuple[ca.DM, ca.DM],
-    step_s: float,
-    aero: AeroTables | None,
-    segments: list[Segment],
-    log: list[dict[str, Any]],
-) -> str:
-    """Domain-guard recovery: the predictor-corrector from x to MECO, theta flown during its
-    first interval, warm-started from the event sequence's optimum from x (`pc.replan`, from
-    its nominal solution advanced to the current time and a few level guesses): the networks
-    may have left the vehicle far from anything the nominal's warm start reaches. The
-    re-plan's outcome is logged in the hand-over's guidance entry ("replan")."""
-    nom = pc.nominal_solution(aero)
-    dtg = pc.guidance_interval(float(x[7]))
-    c1, c2, c3, t3 = nom.z
-    elapsed = float(x[7]) + dtg  # the sequence starts after this interval
-    if c2 - elapsed >= dtg:
-        z = np.array([c1, c2 - elapsed, c3, t3])
-    else:  # past the nominal's second segment: its last pitch over the rest, split in two
-        rest = max(c2 + t3 - elapsed, 2.0 * dtg)
-        z = np.array([c3, 0.5 * rest, c3, 0.5 * rest])
-    z, note = pc.replan(x, theta_rad, dtg, z, aero)
-    log[-1]["replan"] = note
-    states, entries, end = pc.pc_loop(x, theta_rad, z, nom.c4_fps, p_true, step_s, aero)
-    segments.extend(states)
-    log.extend(entries)
-    return end
+def _advanced(z: np.ndarray, elapsed_s: float, dtg_s: float) -> np.ndarray:
+    """pc's sequence z (c1, c2, c3, t3) from staging, started elapsed_s later: c2 shortened,
+    or past its second segment, its last pitch over the rest, split in two."""
+    c1, c2, c3, t3 = z
+    if c2 - elapsed_s >= dtg_s:
+        return np.array([c1, c2 - elapsed_s, c3, t3])
+    rest = max(c2 + t3 - elapsed_s, 2.0 * dtg_s)
+    return np.array([c3, 0.5 * rest, c3, 0.5 * rest])
