@@ -107,6 +107,7 @@ class InnerLoop:
         self.optimal, _ = codegen.compiled_nlpsol(
             "pc_sequence_optimum", self._optimal_nlp, opts, key, lambda: self._optimal_nlp(True)
         )
+        self._last: tuple[bytes, Evaluation] | None = None  # eval's last (inputs, prediction)
 
     @staticmethod
     def _nominal() -> tuple[ca.DM, ca.DM]:
@@ -192,12 +193,22 @@ class InnerLoop:
         return x2, seg(x2, z[2], z[3], N_SEG3)
 
     def eval(self, x: np.ndarray, theta0: float, dtg: float, z: np.ndarray) -> Evaluation:
-        """Numbers of one prediction (see `Evaluation`)."""
+        """Numbers of one prediction (see `Evaluation`). The last one is kept: the guess
+        check and Newton's first iterate predict from the same point every interval (a
+        third of pc's evaluations)."""
+        key = np.r_[x, theta0, dtg, z].tobytes()
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
         g, jac, xe, e2, e3, hmin = self.evaluate(x, theta0, dtg, z)
         g = np.asarray(g).ravel()
         r = (g[:N_TARGETED] - TARGET_VALUES) / RESIDUAL_SCALE
         j = np.asarray(jac) * Z_SCALE[None, :] / RESIDUAL_SCALE[:, None]
-        return Evaluation(g, r, j, np.asarray(xe).ravel(), float(e2), float(e3), float(hmin))
+        xe = np.asarray(xe).ravel()
+        for a in (g, r, j, xe):
+            a.setflags(write=False)  # shared by the callers of a repeated prediction
+        ev = Evaluation(g, r, j, xe, float(e2), float(e3), float(hmin))
+        self._last = (key, ev)
+        return ev
 
 
 @cache
