@@ -348,7 +348,7 @@ def _described(name: str, fly: Fly, **record: Any) -> Method:
 
 
 _COMPILING = (
-    "(the first run builds and compiles the {}: a few minutes once, cached in ~/.cache/ascent)..."
+    "(the {}'s compiled code is built here if `ascent build` has not cached it: minutes, once)..."
 )
 _GUIDED = "flying with guidance " + _COMPILING.format("inner loop")
 for _method in (
