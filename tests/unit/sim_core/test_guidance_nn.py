@@ -148,3 +148,24 @@ def test_long_feasibility_cuts_hand_over_and_save_the_weight(model):
     assert r.details[nn_guidance.HANDOVER_KEY] == pytest.approx(90.0)
     assert handover["handover_to"] == "pc-optimal"
     assert r.summary.in_target_box and r.summary.injected_weight_lb > 54_300.0
+
+
+def test_hand_over_falls_back_to_pc_when_pc_optimal_finds_no_first_law(model):
+    """Stress case 17 flown on the nominal's pitch fit to t = 260 s (no guard): from there
+    pc-optimal's first solve is infeasible even with wide pitch bounds, so the hand-over goes
+    to the predictor-corrector from its re-plan, and says so; this late, pc cannot reach the
+    box either (its inner loop fails 3 intervals in a row), which the error names."""
+    case = Case.model_validate_json(
+        (DATA / "nn_stress_seed1_case17_of256_handover_late_low.json").read_text()
+    )
+    fit_flown = nn_guidance.fly_nn(case, model, options=nn_guidance.NNOptions(domain_guard=False))
+    x = _state_at(fit_flown, 260.0)
+    a, b, c, d = model.pitch_fit_deg
+    theta = np.radians(((a * 260.0 + b) * 260.0 + c) * 260.0 + d)
+    p_true = flight.split_parameters(case.parameters())
+    log: list[dict] = [{"phase": "handover"}]
+    with pytest.raises(GuidanceFailed, match="intervals in a row"):
+        nn_guidance._hand_over(x, theta, p_true, 1.0, None, [], log)
+    assert log[0]["handover_to"] == "pc"
+    assert log[0]["handover_solve"]["status"] == "Infeasible_Problem_Detected"
+    assert log[0]["replan"].startswith("re-plan: ")
