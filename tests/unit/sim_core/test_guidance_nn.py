@@ -104,6 +104,18 @@ def _state_at(r, t_s):
     return np.r_[h.position_eci_ft[j], h.velocity_eci_fps[j], h.weight_lb[j], h.time_s[j]]
 
 
+def _case17_on_the_fit(model, t_s):
+    """Stress case 17 flown on the nominal's pitch fit (no guard) -> (its state at t_s [s],
+    the fit's pitch there [rad], the case's true parameters)."""
+    case = Case.model_validate_json(
+        (DATA / "nn_stress_seed1_case17_of256_handover_late_low.json").read_text()
+    )
+    fit_flown = nn_guidance.fly_nn(case, model, options=nn_guidance.NNOptions(domain_guard=False))
+    a, b, c, d = model.pitch_fit_deg
+    theta = np.radians(((a * t_s + b) * t_s + c) * t_s + d)
+    return _state_at(fit_flown, t_s), theta, flight.split_parameters(case.parameters())
+
+
 def test_replan_takes_pc_into_the_box_from_a_late_far_off_state(model):
     """Stress case 17 (seed 1 of 256, 4-sigma corner): flown on the nominal's pitch fit once
     net 1's commands were cut (from t = 166 s), the vehicle left the tube at t = 234 s,
@@ -112,14 +124,7 @@ def test_replan_takes_pc_into_the_box_from_a_late_far_off_state(model):
     ipopt: Infeasible_Problem_Detected"): the way up needs 38 deg then -35 deg of pitch, far
     outside +-15 deg of that warm start. From the re-plan (the sequence's optimum from the
     state, `pc.replan`) pc flies into the box."""
-    case = Case.model_validate_json(
-        (DATA / "nn_stress_seed1_case17_of256_handover_late_low.json").read_text()
-    )
-    fit_flown = nn_guidance.fly_nn(case, model, options=nn_guidance.NNOptions(domain_guard=False))
-    x = _state_at(fit_flown, 234.0)
-    a, b, c, d = model.pitch_fit_deg
-    theta = np.radians(((a * 234.0 + b) * 234.0 + c) * 234.0 + d)
-    p_true = flight.split_parameters(case.parameters())
+    x, theta, p_true = _case17_on_the_fit(model, 234.0)
     nom = pc.nominal_solution()
     dtg = pc.guidance_interval(234.0)
     rest = max(nom.z[1] + nom.z[3] - (234.0 + dtg), 2.0 * dtg)
@@ -155,14 +160,7 @@ def test_hand_over_falls_back_to_pc_when_pc_optimal_finds_no_first_law(model):
     pc-optimal's first solve is infeasible even with wide pitch bounds, so the hand-over goes
     to the predictor-corrector from its re-plan, and says so; this late, pc cannot reach the
     box either (its inner loop fails 3 intervals in a row), which the error names."""
-    case = Case.model_validate_json(
-        (DATA / "nn_stress_seed1_case17_of256_handover_late_low.json").read_text()
-    )
-    fit_flown = nn_guidance.fly_nn(case, model, options=nn_guidance.NNOptions(domain_guard=False))
-    x = _state_at(fit_flown, 260.0)
-    a, b, c, d = model.pitch_fit_deg
-    theta = np.radians(((a * 260.0 + b) * 260.0 + c) * 260.0 + d)
-    p_true = flight.split_parameters(case.parameters())
+    x, theta, p_true = _case17_on_the_fit(model, 260.0)
     log: list[dict] = [{"phase": "handover"}]
     with pytest.raises(GuidanceFailed, match="intervals in a row"):
         nn_guidance._hand_over(x, theta, p_true, 1.0, None, [], log)
