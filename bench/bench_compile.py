@@ -135,7 +135,7 @@ def _stats_line(st: dict[str, Any]) -> str:
 def per_call() -> None:
     import numpy as np
 
-    from sim_core.methods import optimize, pc
+    from sim_core.methods import optimize, pc, table_nlp
     from sim_core.models import constants as C
     from sim_core.sim import flight
     from sim_core.sim.case import Case
@@ -146,7 +146,7 @@ def per_call() -> None:
     sp = np.radians(C.ALPHA_TABLE_NOMINAL_DEG)
     fly_t = _per_call(m.fly, case.initial_state(), sp, C.MECO_VELOCITY_NOMINAL_FPS, p, 1.0)
     print(f"per call (CPU): open-loop flight at 1 s steps {fly_t * 1e3:.1f} ms")
-    prob = optimize.problem()
+    prob = table_nlp.problem()
     nom = optimize.nominal_optimum()
     t = _per_call(prob.solve, "optimize", nom.z + 0.01, nom.p, prob.bounds(), n=3)
     st = prob.optimizer.stats()
@@ -168,24 +168,24 @@ def _table_nlp(way: str) -> dict[str, Any]:
     """The table NLP's dict built `way`."""
     import casadi as ca
 
-    from sim_core.methods import optimize
+    from sim_core.methods import table_nlp
     from sim_core.models import targets
     from sim_core.models.atmosphere import profile
     from sim_core.models.dynamics import N_MULT, N_STATE, atmosphere_at
     from sim_core.sim import flight
     from sim_core.sim.rk4 import rk4_step
 
-    prob = optimize.problem()
+    prob = table_nlp.problem()
     model = flight.table_model()
     n = prob.n_steps
-    z = ca.MX.sym("z", optimize.N_Z)
-    p = ca.MX.sym("p", optimize.N_P)
+    z = ca.MX.sym("z", table_nlp.N_Z)
+    p = ca.MX.sym("p", table_nlp.N_P)
     x0, mult = p[:N_STATE], p[N_STATE : N_STATE + N_MULT]
     atm = p[N_STATE + N_MULT : N_STATE + N_MULT + profile.N_PARAMETERS]
-    alpha, h = z[: optimize.N_ALPHA], z[optimize.N_ALPHA] * optimize.T_SCALE_S / n
+    alpha, h = z[: table_nlp.N_ALPHA], z[table_nlp.N_ALPHA] * table_nlp.T_SCALE_S / n
     # one SX function calling the spline (`rhs`), or the spline as one MX call (`rhs_ad`)
     rhs = model.rhs if way in ("unrolled", "step-sx-spline") else model.rhs_ad
-    xm, spm, hm = ca.MX.sym("x", N_STATE), ca.MX.sym("sp", optimize.N_ALPHA), ca.MX.sym("h")
+    xm, spm, hm = ca.MX.sym("x", N_STATE), ca.MX.sym("sp", table_nlp.N_ALPHA), ca.MX.sym("h")
     mm, am = ca.MX.sym("m", N_MULT), ca.MX.sym("a", profile.N_PARAMETERS)
 
     def f(xx: Any) -> Any:
@@ -206,8 +206,8 @@ def _table_nlp(way: str) -> dict[str, Any]:
         xk = ca.MX.sym("xk", N_STATE, n)
         nxt = model.rk4.map(n)(ca.horzcat(x0, xk[:, :-1]), alpha, h, mult, atm)
         x = xk[:, -1]
-    g = ca.vertcat(targets.TARGETS(x) + p[optimize.N_P - 4 :], ca.norm_2(x[3:6]))
-    nlp = {"x": z, "p": p, "f": -x[6] / optimize.W_SCALE_LB, "g": g / optimize.G_SCALE}
+    g = ca.vertcat(targets.TARGETS(x) + p[table_nlp.N_P - 4 :], ca.norm_2(x[3:6]))
+    nlp = {"x": z, "p": p, "f": -x[6] / table_nlp.W_SCALE_LB, "g": g / table_nlp.G_SCALE}
     if way == "multiple-shooting":
         nlp |= {"x": ca.vertcat(z, ca.vec(xk)), "g": ca.vertcat(nlp["g"], ca.vec(nxt - xk))}
     return nlp
@@ -238,9 +238,9 @@ def _compile(fns: list[Any], lib_dir: str, name: str, build: bool) -> tuple[str,
 def alternatives(ways: list[str]) -> None:
     import casadi as ca
 
-    from sim_core.methods import optimize
+    from sim_core.methods import optimize, table_nlp
 
-    prob = optimize.problem()
+    prob = table_nlp.problem()
     nom = optimize.nominal_optimum()
     for way in ways:
         with tempfile.TemporaryDirectory() as lib_dir:
@@ -279,7 +279,7 @@ def alternatives(ways: list[str]) -> None:
             sol = solver(x0=z0, p=nom.p, lbx=lo, ubx=hi, lbg=prob.lbg, ubg=prob.ubg)
             t = time.process_time() - t0
             st = solver.stats()
-            w = -float(sol["f"]) * optimize.W_SCALE_LB
+            w = -float(sol["f"]) * table_nlp.W_SCALE_LB
             print(
                 f"  solve from a perturbed nominal: {st['return_status']}, "
                 f"{st['iter_count']} it, {t:.3f} s CPU, W {w:.4f} lb "

@@ -252,19 +252,19 @@ def run_peg_delayed(case: Case, s: MethodSettings, aero: AeroTables | None = Non
 
 # --- what each method compiles (`ascent build`, worker.build) ----------------------------------
 def _build_table() -> None:
-    from sim_core.methods import optimize
+    from sim_core.methods import table_nlp
     from sim_core.sim import flight
 
     m = flight.table_model()
     _ = m.chunk, m.meco_c, m.outputs
-    optimize.problem()  # the nominal optimum's NLP (the open-loop default table)
+    table_nlp.problem()  # the nominal optimum's NLP (the open-loop default table)
 
 
 def _build_optimize() -> None:
-    from sim_core.methods import optimize
+    from sim_core.methods import table_nlp
 
     _build_table()
-    _ = optimize.problem().targeter
+    _ = table_nlp.problem().targeter
 
 
 def _build_pc() -> None:

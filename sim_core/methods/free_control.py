@@ -17,12 +17,8 @@ import casadi as ca
 import numpy as np
 
 from sim_core.methods.ipopt_options import ipopt_options
-from sim_core.methods.optimize import (
-    ALPHA_BOUNDS_DEG,
-    MECO_VELOCITY_BOUNDS_FPS,
-    Optimum,
-    optimize_case,
-)
+from sim_core.methods.optimize import Optimum, optimize_case
+from sim_core.methods.table_nlp import ALPHA_BOUNDS_DEG, MECO_VELOCITY_BOUNDS_FPS
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables, standin_tables
 from sim_core.models.atmosphere import profile

@@ -1,10 +1,9 @@
-"""Per-case trajectory optimization (thesis 4.1, 5.2): maximum injected weight.
+"""Per-case trajectory optimization (thesis 4.1, 5.2): maximum injected weight, solved for a
+case without a person (the strategies below) on the NLP of `sim_core.methods.table_nlp`.
 
 Controls: the 10 angle-of-attack table values at constants.ALPHA_NODES_VR_FPS (-25..50 deg)
 and the inertial MECO velocity (23..29 kft/s); constraints: the ranges of eq. 4.9 on the MECO
-state (`targets.TARGETS`). Single shooting through the one flight model's right-hand side
-with RK4, so IPOPT gets exact first and second derivatives from CasADi; each NLP is built and
-compiled once per (aero database, step) and fed a case as parameters.
+state (`targets.TARGETS`).
 
 One departure from POST2's bookkeeping, for smoothness: the NLP carries the MECO time t_f
 instead of the MECO velocity as its 11th variable and flies a fixed number N of RK4 steps of
@@ -34,45 +33,42 @@ prediction for this case (the envelope theorem on the nominal's multipliers): a 
 NON_OPTIMAL_MARGIN_LB runs the other strategies and keeps the best. Where the re-flight still
 misses, a Gauss-Newton polish on the check-step flight itself (`polish`, with the miss).
 
-Why one module of ~600 lines: the strategies and the re-flight refinement (`optimize_case`,
-`_homotopy`, `_refine`) drive `TableProblem` through a closure over its attempts and share
-its constants, `Controls` and the `Optimum` bookkeeping; moving them out of this module alone
-makes an import cycle, and the clean split (an `optimize/` package: the NLP, the strategies,
-the re-flight) moves the NLP construction, whose compiled-code rework is under way. The
-check-step miss and polish, on plain arrays, are `sim_core.methods.polish`.
+The NLP itself (variables, constraints, its compiled solvers and targeter) is
+`sim_core.methods.table_nlp`; the check-step miss and polish, on plain arrays, are
+`sim_core.methods.polish`.
 """
 
 import io
 import time
 from dataclasses import dataclass, field
-from functools import cache, cached_property
+from functools import cache
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
-from sim_core.compiled import codegen, disk_cache
+from sim_core.compiled import disk_cache
 from sim_core.methods import polish
-from sim_core.methods.ipopt_options import ipopt_options
 from sim_core.methods.polish import REFINE_TOLERANCE, range_residuals
-from sim_core.models import constants as C
+from sim_core.methods.table_nlp import (
+    DEFAULT_STEP_S,
+    N_ALPHA,
+    THESIS_NOMINAL,
+    W_SCALE_LB,
+    Controls,
+    TableProblem,
+    nlp_parameters,
+    problem,
+)
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables
-from sim_core.models.atmosphere import profile
-from sim_core.models.dynamics import N_MULT, N_STATE, atmosphere_at
+from sim_core.models.dynamics import N_STATE
 from sim_core.sim import flight, results
 from sim_core.sim.case import Case
-from sim_core.sim.rk4 import rk4_step
 
-ALPHA_BOUNDS_DEG = (-25.0, 50.0)
-MECO_VELOCITY_BOUNDS_FPS = (23000.0, 29000.0)
-MECO_TIME_BOUNDS_S = (100.0, 600.0)
-TIGHT_BOUND_DEG = 10.0  # thesis 5.2: bounds of +-10 deg about the nominal
 NON_OPTIMAL_MARGIN_LB = 150.0
 HOMOTOPY_FIRST_STEP = 0.25
 HOMOTOPY_MIN_STEP = 1.0 / 64.0
 HOMOTOPY_MAX_SOLVES = 16
-DEFAULT_STEP_S = 10.0  # the NLP step [s] (compiled; README "Compiled code")
 FINE_STEP_FACTOR = 0.5  # the NLP step of `optimize_case`'s second try, as a part of dt_s
 REFINE_ITERATIONS = 4
 STALL_ITERATIONS = 20  # a run out of iterations accepted if stalled over these (`_stalled`)
@@ -80,24 +76,6 @@ STALL_WEIGHT_LB = 1.0  # ... within this weight
 # ... and its last iterate feasible to this (scaled constraint violation: nmi, kft, deg; the
 # end-state check of `consider` to 1e-4 and the 1 s refinement follow)
 STALL_INFEASIBILITY = 1e-4
-G_SCALE = np.array([1.0, 1.0, 1000.0, 1.0, 1000.0])  # nmi, nmi, kft, deg, kft/s
-W_SCALE_LB = 1.0e4
-T_SCALE_S = 100.0
-N_ALPHA = len(C.ALPHA_NODES_VR_FPS)
-N_Z = N_ALPHA + 1
-N_G = len(targets.NAMES) + 1
-N_P = N_STATE + N_MULT + profile.N_PARAMETERS + len(targets.NAMES)
-
-
-@dataclass(frozen=True)
-class Controls:
-    """Alpha table [deg] at the thesis' relative-velocity nodes and the MECO velocity."""
-
-    alpha_table_deg: tuple[float, ...]
-    meco_velocity_fps: float
-
-
-THESIS_NOMINAL = Controls(C.ALPHA_TABLE_NOMINAL_DEG, C.MECO_VELOCITY_NOMINAL_FPS)
 
 
 @dataclass
@@ -128,185 +106,6 @@ class Optimum:
     solve_time_s: float = 0.0
     predicted_weight_lb: float = float("nan")
     suspect_non_optimal: bool = False
-
-
-class TableProblem:
-    """The NLP of thesis 4.1 for one aero database and one nominal integration step.
-
-    Variables z = (alpha nodes [rad], t_f [100 s]); parameters p = (x0, multipliers,
-    atmosphere, constraint bias); constraints g = (TARGETS + bias, |v_f|) scaled by G_SCALE.
-    """
-
-    def __init__(self, aero: AeroTables | None, dt_s: float) -> None:
-        self.model = flight.table_model(aero)
-        self.dt_s = dt_s
-        # compiled at the default step only (what `ascent build` builds); the finer step of
-        # the rare second try runs on CasADi's virtual machine rather than make a run wait
-        # minutes for gcc or the cold build pay for what 1,000 thesis cases never use
-        self.compiled = dt_s == DEFAULT_STEP_S
-        nominal = Case()
-        raw = self.model.fly(
-            nominal.initial_state(),
-            np.radians(C.ALPHA_TABLE_NOMINAL_DEG),
-            C.MECO_VELOCITY_NOMINAL_FPS,
-            nominal.parameters(),
-            dt_s,
-        )
-        self.n_steps = max(1, round(float(raw.states[-1, 7]) / dt_s))
-        # what determines the compiled NLP besides sim_core's code
-        self.key = f"{self.model.key} dt={dt_s!r} n={self.n_steps}"
-        self.lbg = np.r_[targets.LOWER, MECO_VELOCITY_BOUNDS_FPS[0]] / G_SCALE
-        self.ubg = np.r_[targets.UPPER, MECO_VELOCITY_BOUNDS_FPS[1]] / G_SCALE
-        # The thesis' model is piecewise smooth (linear table interpolation, alpha-table
-        # hinges, throttle limit): near an optimum IPOPT can cycle between kinks at a
-        # dual infeasibility of ~1e-3 with the objective fixed to 1e-6 (0.05 lb). Accept
-        # that level when the constraints hold tightly and the objective has stopped.
-        self.opts = ipopt_options(
-            150,
-            1e-7,
-            acceptable_iter=4,
-            acceptable_tol=1e-2,
-            acceptable_dual_inf_tol=1e-2,
-            acceptable_constr_viol_tol=1e-7,
-            acceptable_obj_change_tol=1e-6,
-        )
-        self.end_state = codegen.compiled_function(
-            "table_end_state",
-            lambda: ca.Function(
-                "table_end_state", [self._graph["z"], self._graph["p"]], [self._graph["x"]]
-            ),
-            self.key,
-            compile=self.compiled,
-        )
-        self.optimizer, self.lagrangian_grad = codegen.compiled_nlpsol(
-            "table_opt",
-            self._optimize_nlp,
-            self.opts,
-            self.key,
-            self._optimize_hess_nlp,
-            self.compiled,
-        )
-        self._targeter: ca.Function | None = None
-
-    @cached_property
-    def _graph(self) -> dict[str, Any]:
-        """The NLP's MX graph, the RK4 steps written out: variables z, parameters p, end
-        state x, constraints g (built only when a compiled library is missing)."""
-        return self._build_graph(step_function=False)
-
-    @cached_property
-    def _step_graph(self) -> dict[str, Any]:
-        """The same graph through the RK4 step function (`FlightModel.rk4`), for the
-        Lagrangian Hessian: small C, compiled in seconds (the written-out graph's Hessian
-        took gcc minutes), and faster per call (README, "Compiled code")."""
-        return self._build_graph(step_function=True)
-
-    def _build_graph(self, step_function: bool) -> dict[str, Any]:
-        z = ca.MX.sym("z", N_Z)
-        p = ca.MX.sym("p", N_P)
-        x0 = p[:N_STATE]
-        mult = p[N_STATE : N_STATE + N_MULT]
-        atm = p[N_STATE + N_MULT : N_STATE + N_MULT + profile.N_PARAMETERS]
-        bias = p[N_P - len(targets.NAMES) :]
-        alpha, h = z[:N_ALPHA], z[N_ALPHA] * T_SCALE_S / self.n_steps
-
-        def f(xx: Any) -> Any:
-            return self.model.rhs(xx, alpha, mult, atmosphere_at(xx, atm))
-
-        x = x0
-        for _ in range(self.n_steps):
-            x = self.model.rk4(x, alpha, h, mult, atm) if step_function else rk4_step(f, x, h)
-        g = ca.vertcat(targets.TARGETS(x) + bias, ca.norm_2(x[3:6])) / G_SCALE
-        return {"z": z, "p": p, "x": x, "g": g}
-
-    def _optimize_nlp(self, graph: dict[str, Any] | None = None) -> dict[str, Any]:
-        gr = graph or self._graph
-        return {"x": gr["z"], "p": gr["p"], "f": -gr["x"][6] / W_SCALE_LB, "g": gr["g"]}
-
-    def _optimize_hess_nlp(self) -> dict[str, Any]:
-        return self._optimize_nlp(self._step_graph)
-
-    def _target_nlp(self, graph: dict[str, Any] | None = None) -> dict[str, Any]:
-        gr = graph or self._graph
-        z_ref = ca.MX.sym("z_ref", N_Z)
-        return {
-            "x": gr["z"],
-            "p": ca.vertcat(gr["p"], z_ref),
-            "f": ca.sumsqr(gr["z"] - z_ref),
-            "g": gr["g"],
-        }
-
-    def _target_hess_nlp(self) -> dict[str, Any]:
-        return self._target_nlp(self._step_graph)
-
-    @property
-    def targeter(self) -> ca.Function:
-        """Feasibility NLP: closest controls to a reference that meet the constraints."""
-        if self._targeter is None:
-            self._targeter, _ = codegen.compiled_nlpsol(
-                "table_target",
-                self._target_nlp,
-                self.opts,
-                self.key,
-                self._target_hess_nlp,
-                self.compiled,
-            )
-        return self._targeter
-
-    def z_from(self, c: Controls, case_p: Any, x0: np.ndarray) -> np.ndarray:
-        """NLP variables for given controls: the MECO time from a flight at the NLP's step."""
-        raw = self.model.fly(
-            x0, np.radians(c.alpha_table_deg), c.meco_velocity_fps, case_p, self.dt_s
-        )
-        return np.r_[np.radians(c.alpha_table_deg), float(raw.states[-1, 7]) / T_SCALE_S]
-
-    def controls(self, z: np.ndarray, p: np.ndarray) -> tuple[Controls, np.ndarray]:
-        """(Controls, end state) of NLP variables z for parameters p."""
-        xf = np.asarray(self.end_state(z, p)).ravel()
-        alpha = tuple(float(a) for a in np.degrees(z[:N_ALPHA]))
-        return Controls(alpha, float(np.linalg.norm(xf[3:6]))), xf
-
-    def bounds(self, center: Controls | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Variable bounds: the thesis' box, or +-TIGHT_BOUND_DEG about `center`."""
-        lo = np.full(N_ALPHA, ALPHA_BOUNDS_DEG[0])
-        hi = np.full(N_ALPHA, ALPHA_BOUNDS_DEG[1])
-        if center is not None:
-            a = np.asarray(center.alpha_table_deg)
-            lo = np.maximum(lo, a - TIGHT_BOUND_DEG)
-            hi = np.minimum(hi, a + TIGHT_BOUND_DEG)
-        return (
-            np.r_[np.radians(lo), MECO_TIME_BOUNDS_S[0] / T_SCALE_S],
-            np.r_[np.radians(hi), MECO_TIME_BOUNDS_S[1] / T_SCALE_S],
-        )
-
-    def solve(
-        self, solver: str, z0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]
-    ) -> tuple[np.ndarray, dict[str, Any], np.ndarray, float]:
-        """One IPOPT run -> (z, stats, constraint multipliers, wall time)."""
-        fn = self.optimizer if solver == "optimize" else self.targeter
-        pp = p if solver == "optimize" else np.r_[p, z0]
-        t0 = time.perf_counter()
-        sol = fn(x0=z0, p=pp, lbx=bounds[0], ubx=bounds[1], lbg=self.lbg, ubg=self.ubg)
-        wall = time.perf_counter() - t0
-        return np.asarray(sol["x"]).ravel(), fn.stats(), np.asarray(sol["lam_g"]).ravel(), wall
-
-    def weight_sensitivity(self, z: np.ndarray, p: np.ndarray, lam_g: np.ndarray) -> np.ndarray:
-        """d(optimal injected weight)/dp [lb per parameter unit] at an optimum (envelope
-        theorem: the gradient in p of the Lagrangian f + lam_g' g)."""
-        out = self.lagrangian_grad(z, p, 1.0, lam_g)
-        return -W_SCALE_LB * np.asarray(out[3]).ravel()
-
-
-@cache
-def problem(aero: AeroTables | None = None, dt_s: float = DEFAULT_STEP_S) -> TableProblem:
-    """The NLP for (aero, step), built once per process."""
-    return TableProblem(aero, dt_s)
-
-
-def nlp_parameters(case: Case, bias: np.ndarray | None = None) -> np.ndarray:
-    """The NLP parameter vector of a case: x0, multipliers, atmosphere, constraint bias."""
-    b = np.zeros(len(targets.NAMES)) if bias is None else bias
-    return np.r_[case.initial_state(), case.parameters(), b]
 
 
 @dataclass(frozen=True)

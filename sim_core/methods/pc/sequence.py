@@ -7,7 +7,7 @@ From the current state the inner loop predicts
 3. pitch = c3 for t3 seconds, N_SEG3 RK4 steps of t3 / N_SEG3; MECO at the end, so the
    MECO inertial velocity c4 = |v(end)| is a result.
 
-Carrying t3 instead of c4 (as optimize.py carries t_f) keeps the end state smooth in the
+Carrying t3 instead of c4 (as table_nlp.py carries t_f) keeps the end state smooth in the
 controls: fixed step counts of variable length, no fractional last step. The unknowns are
 z = (c1 [rad], c2 [s], c3 [rad], t3 [s]); c4 follows from z.
 

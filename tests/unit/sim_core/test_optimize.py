@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim_core.methods import optimize
+from sim_core.methods import optimize, table_nlp
 from sim_core.methods.free_control import optimize_free
 from sim_core.models import targets
 from sim_core.sim.case import Case
@@ -50,8 +50,8 @@ def test_nominal_alpha_table_has_the_thesis_shape(nominal):
 @pytest.mark.parametrize(("node", "delta_deg"), [(0, 1.0), (5, -1.0), (9, 1.0)])
 def test_optimum_is_a_real_optimum(nominal, node, delta_deg):
     """Fix one table value off its optimum, re-optimize the rest: never more weight."""
-    prob = optimize.problem()
-    p = optimize.nlp_parameters(Case())
+    prob = table_nlp.problem()
+    p = table_nlp.nlp_parameters(Case())
     nom = optimize.nominal_optimum()
     z0 = nom.z.copy()
     z0[node] += np.radians(delta_deg)
@@ -165,10 +165,10 @@ def test_a_stress_start_over_3g_gives_ipopt_finite_derivatives():
     the aero force alone is over 3 g at the start, so the throttle is 0 there; its
     derivatives must be finite, or IPOPT stops at its first iterate with
     Invalid_Number_Detected in every strategy from the warm start (the case then failed)."""
-    prob = optimize.problem()
+    prob = table_nlp.problem()
     nom = optimize.nominal_optimum()
     case = Case.model_validate_json(NAN_CASE.read_text())
-    p = optimize.nlp_parameters(case, nom.bias_1s)
+    p = table_nlp.nlp_parameters(case, nom.bias_1s)
     _, stats, _, _ = prob.solve("optimize", nom.z, p, prob.bounds(nom.controls))
     assert stats["return_status"] != "Invalid_Number_Detected"
     assert stats["iter_count"] > 0
