@@ -156,6 +156,7 @@ def per_call() -> list[list[object]]:
     import numpy as np
 
     from sim_core.methods import optimize, pc, table_nlp
+    from sim_core.methods.table_limits import THESIS_LIMITS
     from sim_core.models import constants as C
     from sim_core.sim import flight
     from sim_core.sim.case import Case
@@ -168,7 +169,9 @@ def per_call() -> list[list[object]]:
     print(f"per call (CPU): open-loop flight at 1 s steps {fly_t * 1e3:.1f} ms")
     prob = table_nlp.problem()
     nom = optimize.nominal_optimum()
-    t = _per_call(prob.solve, "optimize", nom.z + 0.01, nom.p, prob.bounds(), n=3)
+    t = _per_call(
+        prob.solve, "optimize", nom.z + 0.01, nom.p, prob.bounds(THESIS_LIMITS), THESIS_LIMITS, n=3
+    )
     st = prob.optimizer.stats()
     print(
         f"per call (CPU): table NLP solve from a perturbed nominal {t:.3f} s "
@@ -200,7 +203,7 @@ def _table_nlp(way: str) -> dict[str, Any]:
     from sim_core.methods import table_nlp
     from sim_core.models import targets
     from sim_core.models.atmosphere import profile
-    from sim_core.models.dynamics import N_SCALARS, N_STATE, atmosphere_at
+    from sim_core.models.dynamics import N_SCALARS, N_STATE, PLANET, atmosphere_at
     from sim_core.sim import flight
     from sim_core.sim.rk4 import rk4_step
 
@@ -235,7 +238,8 @@ def _table_nlp(way: str) -> dict[str, Any]:
         xk = ca.MX.sym("xk", N_STATE, n)
         nxt = model.rk4.map(n)(ca.horzcat(x0, xk[:, :-1]), alpha, h, mult, atm)
         x = xk[:, -1]
-    g = ca.vertcat(targets.TARGETS(x) + p[table_nlp.N_P - 4 :], ca.norm_2(x[3:6]))
+    bias = p[table_nlp.N_P - 4 :]
+    g = ca.vertcat(targets.PLANET_TARGETS(x, mult[PLANET]) + bias, ca.norm_2(x[3:6]))
     nlp = {"x": z, "p": p, "f": -x[6] / table_nlp.W_SCALE_LB, "g": g / table_nlp.G_SCALE}
     if way == "multiple-shooting":
         nlp |= {"x": ca.vertcat(z, ca.vec(xk)), "g": ca.vertcat(nlp["g"], ca.vec(nxt - xk))}
@@ -268,6 +272,7 @@ def alternatives(ways: list[str]) -> None:
     import casadi as ca
 
     from sim_core.methods import optimize, table_nlp
+    from sim_core.methods.table_limits import THESIS_LIMITS
 
     prob = table_nlp.problem()
     nom = optimize.nominal_optimum()
@@ -303,9 +308,10 @@ def alternatives(ways: list[str]) -> None:
             fg_c = parts.pop("fg")
             solver = ca.nlpsol("alt_c", "ipopt", fg_c, prob.opts | parts | {"calc_lam_p": False})
             z0 = nom.z + 0.01
-            lo, hi = prob.bounds()
+            lo, hi = prob.bounds(THESIS_LIMITS)
+            lbg, ubg = prob.constraint_bounds(THESIS_LIMITS)
             t0 = time.process_time()
-            sol = solver(x0=z0, p=nom.p, lbx=lo, ubx=hi, lbg=prob.lbg, ubg=prob.ubg)
+            sol = solver(x0=z0, p=nom.p, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg)
             t = time.process_time() - t0
             st = solver.stats()
             w = -float(sol["f"]) * table_nlp.W_SCALE_LB

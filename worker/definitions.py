@@ -8,8 +8,7 @@ definitions and aero tables only). With a `mission`, the planet and the
 vehicle are the vehicle source's and the mission is the mission source's.
 
 What flies: the thesis' definition (digest `thesis().digest`) every method; another one the
-`DEFINITION_METHODS`, if the compiled code takes its numbers (`Case.check_compiled`) and its
-target is the thesis' box (the methods' targets are still compiled).
+`DEFINITION_METHODS`, if the compiled code takes its numbers (`Case.check_compiled`).
 """
 
 from functools import cache
@@ -18,18 +17,11 @@ from typing import Any
 
 from sim_core.definition import Definition, DefinitionError, Loaded, load, shipped_names
 from sim_core.definition.loading import SECTIONS, shipped_dir
-from sim_core.models import constants as C
 from sim_core.sim.case import Case
 from worker.execution.methods import METHODS
 
 THESIS = "thesis-tsto"  # the default definition: the thesis' vehicle and mission
 DEFINITION_METHODS = ("openloop", "optimize")  # the methods that fly another definition so far
-THESIS_TARGET = (  # the methods' target box so far (eq. 4.9, `sim_core.models.targets`)
-    C.TARGET_PERIGEE_NMI,
-    C.TARGET_APOGEE_NMI,
-    C.TARGET_ALTITUDE_GD_FT,
-    C.TARGET_FLIGHT_PATH_I_DEG,
-)
 
 Source = str | dict[str, Any]
 
@@ -112,13 +104,8 @@ def nominal_case(definition: Definition, digest: str) -> Case | None:
     return None if is_thesis(digest) else Case.nominal(definition)
 
 
-def refusal(
-    method: str, definition: Definition, digest: str, any_target: bool = False
-) -> str | None:
-    """Why `method` cannot fly the definition (naming what), None if it can. `any_target`:
-    the flight is judged on the mission's own box (`ascent fly`'s open loop), so its target
-    need not be the thesis'. A campaign's open loop flies the nominal optimum's table, which
-    needs the thesis' box."""
+def refusal(method: str, definition: Definition, digest: str) -> str | None:
+    """Why `method` cannot fly the definition (naming what), None if it can."""
     if is_thesis(digest):
         return None
     if method not in DEFINITION_METHODS:
@@ -130,15 +117,6 @@ def refusal(
         Case.nominal(definition).check_compiled()
     except ValueError as exc:
         return str(exc)
-    t = definition.mission.target
-    given = (
-        t.perigee_altitude_range_nmi,
-        t.apogee_altitude_range_nmi,
-        t.altitude_gd_range_ft,
-        t.flight_path_i_range_deg,
-    )
-    if not any_target and tuple(tuple(r) if r else None for r in given) != THESIS_TARGET:
-        return "mission.target: the methods fly the thesis' target box only so far"
     return None
 
 

@@ -264,6 +264,10 @@ class LazyFunction:
 NlpBuilder = Callable[[], dict[str, Any]]
 
 
+NLP_PARTS = ("fg", "grad_f", "jac_g", "hess_l")
+"""The libraries of one `compiled_nlpsol` NLP, each named `name`_part."""
+
+
 def compiled_nlpsol(
     name: str,
     nlp: NlpBuilder,

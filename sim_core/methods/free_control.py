@@ -18,7 +18,7 @@ import numpy as np
 
 from sim_core.methods.ipopt_options import ipopt_options
 from sim_core.methods.optimize import Optimum, optimize_case
-from sim_core.methods.table_nlp import ALPHA_BOUNDS_DEG, MECO_VELOCITY_BOUNDS_FPS
+from sim_core.models import constants as C
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables, standin_tables
 from sim_core.models.atmosphere import profile
@@ -99,8 +99,8 @@ class FreeControlProblem:
         self.n_eq = N_STATE * (n + 1)
         lo_t = np.array(targets.LOWER) / [1.0, 1.0, 1000.0, 1.0]
         hi_t = np.array(targets.UPPER) / [1.0, 1.0, 1000.0, 1.0]
-        self.lbg = np.r_[np.zeros(self.n_eq), lo_t, MECO_VELOCITY_BOUNDS_FPS[0] / 1000.0]
-        self.ubg = np.r_[np.zeros(self.n_eq), hi_t, MECO_VELOCITY_BOUNDS_FPS[1] / 1000.0]
+        self.lbg = np.r_[np.zeros(self.n_eq), lo_t, C.MECO_VELOCITY_RANGE_FPS[0] / 1000.0]
+        self.ubg = np.r_[np.zeros(self.n_eq), hi_t, C.MECO_VELOCITY_RANGE_FPS[1] / 1000.0]
         w = ca.vertcat(ca.vec(xn), an, tf)
         self.unpack = ca.Function("unpack", [w], [x_phys, an, tf])
         opts = ipopt_options(300, 1e-8)
@@ -112,11 +112,13 @@ class FreeControlProblem:
         n = N_INTERVALS
         lo = np.r_[
             np.full(N_STATE * (n + 1), -np.inf),
-            np.full(n + 1, np.radians(ALPHA_BOUNDS_DEG[0])),
+            np.full(n + 1, np.radians(C.ALPHA_RANGE_DEG[0])),
             1.0,
         ]
         hi = np.r_[
-            np.full(N_STATE * (n + 1), np.inf), np.full(n + 1, np.radians(ALPHA_BOUNDS_DEG[1])), 6.0
+            np.full(N_STATE * (n + 1), np.inf),
+            np.full(n + 1, np.radians(C.ALPHA_RANGE_DEG[1])),
+            6.0,
         ]
         return lo, hi
 

@@ -1,9 +1,10 @@
 """Per-case trajectory optimization (thesis 4.1, 5.2): maximum injected weight, solved for a
 case without a person (the strategies below) on the NLP of `sim_core.methods.table_nlp`.
 
-Controls: the 10 angle-of-attack table values at constants.ALPHA_NODES_VR_FPS (-25..50 deg)
-and the inertial MECO velocity (23..29 kft/s); constraints: the ranges of eq. 4.9 on the MECO
-state (`targets.TARGETS`).
+Controls: the 10 angle-of-attack table values at the steering's nodes and the inertial MECO
+velocity; constraints: the ranges of eq. 4.9 on the MECO state. Bounds, ranges and the first
+guess are the case's (`table_limits.limits_of`; the thesis': -25..50 deg, 23..29 kft/s,
+Table 4.1), and a case of another definition starts from that definition's nominal optimum.
 
 One departure from POST2's bookkeeping, for smoothness: the NLP carries the MECO time t_f
 instead of the MECO velocity as its 11th variable and flies a fixed number N of RK4 steps of
@@ -47,14 +48,14 @@ from typing import Any
 import numpy as np
 
 from sim_core.compiled import disk_cache
+from sim_core.definition.loading import digest
 from sim_core.methods import polish
-from sim_core.methods.polish import REFINE_TOLERANCE, range_residuals
+from sim_core.methods.polish import REFINE_TOLERANCE
+from sim_core.methods.table_limits import Controls, Limits, limits_of
 from sim_core.methods.table_nlp import (
     DEFAULT_STEP_S,
     N_ALPHA,
-    THESIS_NOMINAL,
     W_SCALE_LB,
-    Controls,
     TableProblem,
     nlp_parameters,
     problem,
@@ -120,16 +121,32 @@ class NominalOptimum:
     bias_1s: np.ndarray  # 1 s re-flight minus NLP targets at the nominal optimum
 
 
+def nominal_optimum(
+    aero: AeroTables | None = None, dt_s: float = DEFAULT_STEP_S, case: Case | None = None
+) -> NominalOptimum:
+    """The nominal optimum of the case's definition (none: the thesis'): solved once, then
+    read from the disk cache (`sim_core.compiled.disk_cache`, keyed by the sources, library
+    versions, aero tables, step and the definition's digest) by every process."""
+    definition = None if case is None else case.definition
+    if definition is None:
+        return _nominal_optimum(aero, dt_s, None)
+    key = digest(definition)
+    if key not in _DEFINITIONS:
+        _DEFINITIONS[key] = Case.nominal(definition)
+    return _nominal_optimum(aero, dt_s, key)
+
+
+_DEFINITIONS: dict[str, Case] = {}  # digest -> the nominal case of that definition
+
+
 @cache
-def nominal_optimum(aero: AeroTables | None = None, dt_s: float = DEFAULT_STEP_S) -> NominalOptimum:
-    """The nominal optimum: solved once, then read from the disk cache
-    (`sim_core.compiled.disk_cache`, keyed by the sources, library versions, aero tables and
-    step) by every process."""
-    parts = (aero.digest if aero else "standin", float(dt_s))
+def _nominal_optimum(aero: AeroTables | None, dt_s: float, key: str | None) -> NominalOptimum:
+    nominal = Case() if key is None else _DEFINITIONS[key]
+    parts: tuple[object, ...] = (aero.digest if aero else "standin", float(dt_s))
     return disk_cache.cached(
         "nominal_optimum",
-        parts,
-        lambda: _solve_nominal(aero, dt_s),
+        parts if key is None else (*parts, key),
+        lambda: _solve_nominal(aero, dt_s, nominal),
         _encode_nominal,
         _decode_nominal,
     )
@@ -160,26 +177,55 @@ def _decode_nominal(payload: bytes) -> NominalOptimum:
     )
 
 
-def _solve_nominal(aero: AeroTables | None, dt_s: float) -> NominalOptimum:
-    """Solve the nominal case from the thesis' Table 4.1 (targeting first if needed)."""
-    prob = problem(aero, dt_s)
-    p = nlp_parameters(Case())
-    z0 = prob.z_from(THESIS_NOMINAL, p[N_STATE:-4], p[:N_STATE])
-    z, stats, lam_g, _ = prob.solve("optimize", z0, p, prob.bounds())
+def _solve_nominal(aero: AeroTables | None, dt_s: float, nominal: Case) -> NominalOptimum:
+    """Solve the nominal case from its first guess (the thesis' Table 4.1; targeting first
+    if needed)."""
+    lim = limits_of(nominal)
+    prob = problem(aero, dt_s, lim.box.round)
+    p = nlp_parameters(nominal)
+    bounds = prob.bounds(lim)
+    z0 = prob.z_from(first_guess(prob, p, lim), p[N_STATE:-4], p[:N_STATE])
+    z, stats, lam_g, _ = prob.solve("optimize", z0, p, bounds, lim)
     if not stats["success"]:
-        z_t, _, _, _ = prob.solve("target", z0, p, prob.bounds())
-        z, stats, lam_g, _ = prob.solve("optimize", z_t, p, prob.bounds())
+        z_t, _, _, _ = prob.solve("target", z0, p, bounds, lim)
+        z, stats, lam_g, _ = prob.solve("optimize", z_t, p, bounds, lim)
     if not stats["success"]:
         raise RuntimeError(f"nominal optimization failed: {stats['return_status']}")
     c, xf = prob.controls(z, p)
     raw = prob.model.fly(
         p[:N_STATE], np.radians(c.alpha_table_deg), c.meco_velocity_fps, p[N_STATE:-4], 1.0
     )
-    bias = (
-        np.asarray(targets.TARGETS(raw.states[-1])).ravel()
-        - np.asarray(targets.TARGETS(xf)).ravel()
-    )
+    bias = prob.targets(raw.states[-1], lim) - prob.targets(xf, lim)
     return NominalOptimum(z, c, float(xf[6]), p, prob.weight_sensitivity(z, p, lam_g), bias)
+
+
+GUESS_ALPHAS_DEG = tuple(float(a) for a in range(-40, 45, 5))  # `first_guess`'s tables
+
+
+def first_guess(prob: TableProblem, p: np.ndarray, lim: Limits) -> Controls:
+    """The limits' first guess; without a table, the constant table among GUESS_ALPHAS_DEG
+    (within the alpha bounds) whose flight at the NLP's step reaches MECO closest to the box
+    (each target's miss in units of its range's width, or of 1 nmi, 1,000 ft, 1 deg where
+    the range is a point)."""
+    if lim.guess_alpha_deg is not None:
+        return Controls(lim.guess_alpha_deg, lim.guess_meco_velocity_fps)
+    width = np.maximum(np.subtract(lim.box.upper, lim.box.lower), [1.0, 1.0, 1000.0, 1.0])
+    best: tuple[float, float] | None = None
+    for a in GUESS_ALPHAS_DEG:
+        if not lim.alpha_deg[0] <= a <= lim.alpha_deg[1]:
+            continue
+        raw = prob.model.fly(
+            p[:N_STATE], np.radians([a] * N_ALPHA), lim.guess_meco_velocity_fps,
+            p[N_STATE:-4], prob.dt_s,
+        )
+        if raw.end_reason != "meco":
+            continue
+        g = lim.box.values(raw.states[-1])
+        miss = float(np.linalg.norm(np.array(list(lim.box.residuals(g).values())) / width))
+        if best is None or miss < best[0]:
+            best = (miss, a)
+    alpha = 0.0 if best is None else best[1]
+    return Controls((alpha,) * N_ALPHA, lim.guess_meco_velocity_fps)
 
 
 def optimize_case(
@@ -231,8 +277,9 @@ def _optimize_at(
 ) -> Optimum:
     """`optimize_case` at one NLP step dt_s [s]: the strategies, then the re-flight."""
     t_start = time.perf_counter()
-    prob = problem(aero, dt_s)
-    nom = nominal_optimum(aero, dt_s)
+    lim = limits_of(case)
+    prob = problem(aero, dt_s, lim.box.round)
+    nom = nominal_optimum(aero, dt_s, case)
     # start with the nominal's 1 s defect correction: usually one refinement less
     p = nlp_parameters(case, nom.bias_1s if check_step_s == 1.0 else None)
     case_p = flight.split_parameters(p[N_STATE:-4])
@@ -249,7 +296,7 @@ def _optimize_at(
         pp: np.ndarray,
         bounds: tuple[np.ndarray, np.ndarray],
     ) -> tuple[np.ndarray, bool]:
-        z, stats, _, wall = prob.solve(solver, z0, pp, bounds)
+        z, stats, _, wall = prob.solve(solver, z0, pp, bounds, lim)
         status = str(stats["return_status"])
         ok = bool(stats["success"])
         if not ok and _stalled(stats):
@@ -264,10 +311,8 @@ def _optimize_at(
         """Record z if its end state meets the ranges; True if it is good enough."""
         nonlocal best
         _, xf = prob.controls(z, p)
-        g = (
-            np.asarray(targets.TARGETS(xf)).ravel() + p[-len(targets.NAMES) :]
-        )  # as the NLP saw them
-        if not np.all(np.isfinite(xf)) or max(range_residuals(g).values()) > 1e-4:
+        g = prob.targets(xf, lim) + p[-len(targets.NAMES) :]  # as the NLP saw them
+        if not np.all(np.isfinite(xf)) or prob.target_miss(g, lim) > 1e-4:
             attempts[-1].success = False
             attempts[-1].status += " (end state outside eq. 4.9)"
             return False
@@ -277,11 +322,14 @@ def _optimize_at(
             best = (w, z)
         return w >= predicted - NON_OPTIMAL_MARGIN_LB
 
+    full = prob.bounds(lim)
     strategies = (
-        lambda: run("warm start, full bounds", "optimize", z_start, p, prob.bounds()),
-        lambda: run("alpha bounds +-10 deg", "optimize", z_start, p, prob.bounds(nom.controls)),
-        lambda: _target_then_optimize(run, z_start, p, prob),
-        lambda: _homotopy(run, nom, p, prob),
+        lambda: run("warm start, full bounds", "optimize", z_start, p, full),
+        lambda: run(
+            "alpha bounds +-10 deg", "optimize", z_start, p, prob.bounds(lim, nom.controls)
+        ),
+        lambda: _target_then_optimize(run, z_start, p, full),
+        lambda: _homotopy(run, nom, p, full),
     )
     for strategy in strategies:
         z, ok = strategy()
@@ -303,9 +351,9 @@ def _optimize_at(
             predicted,
         )
     w_step, z_best = best
-    z_ref, raw_check = _refine(prob, run, z_best, p, case_p, x0, check_step_s)
+    z_ref, raw_check = _refine(prob, run, z_best, p, case_p, x0, check_step_s, lim)
     controls, _ = prob.controls(z_ref, p)
-    if raw_check.end_reason == "meco" and not polish.inside(raw_check):
+    if raw_check.end_reason == "meco" and not polish.inside(raw_check, lim.box):
         t_polish = time.perf_counter()
         u, raw_check, steps = polish.polish(
             prob.model,
@@ -314,9 +362,10 @@ def _optimize_at(
             np.r_[controls.alpha_table_deg, controls.meco_velocity_fps],
             raw_check,
             check_step_s,
+            lim.box,
         )
         controls = Controls(tuple(float(a) for a in u[:N_ALPHA]), float(u[N_ALPHA]))
-        ok = polish.inside(raw_check)
+        ok = polish.inside(raw_check, lim.box)
         attempts.append(
             Attempt(
                 f"polish at {check_step_s:g} s (Gauss-Newton)",
@@ -326,7 +375,7 @@ def _optimize_at(
                 time.perf_counter() - t_polish,
             )
         )
-    g_check = np.asarray(targets.TARGETS(raw_check.states[-1])).ravel()
+    g_check = lim.box.values(raw_check.states[-1])
     fl = _flight_result(prob.model, case_p, controls, raw_check, check_step_s, case)
     inside = fl.summary.in_target_box
     reason = (
@@ -340,7 +389,7 @@ def _optimize_at(
         controls=controls,
         flight=fl,
         injected_weight_step_lb=w_step,
-        residuals=range_residuals(g_check),
+        residuals=lim.box.residuals(g_check),
         attempts=attempts,
         iterations=sum(a.iterations for a in attempts),
         solve_time_s=time.perf_counter() - t_start,
@@ -350,17 +399,17 @@ def _optimize_at(
 
 
 def _target_then_optimize(
-    run: Any, z0: np.ndarray, p: np.ndarray, prob: TableProblem
+    run: Any, z0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]
 ) -> tuple[np.ndarray, bool]:
-    z_t, ok = run("target (feasibility)", "target", z0, p, prob.bounds())
+    z_t, ok = run("target (feasibility)", "target", z0, p, bounds)
     if not ok:
         return z_t, False
-    z, ok = run("target, then optimize", "optimize", z_t, p, prob.bounds())
+    z, ok = run("target, then optimize", "optimize", z_t, p, bounds)
     return z, ok
 
 
 def _homotopy(
-    run: Any, nom: NominalOptimum, p: np.ndarray, prob: TableProblem
+    run: Any, nom: NominalOptimum, p: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]
 ) -> tuple[np.ndarray, bool]:
     """Walk the parameters from nominal to the case: the step doubles after a success and
     halves after a failure (from HOMOTOPY_FIRST_STEP down to HOMOTOPY_MIN_STEP). The halving
@@ -369,7 +418,7 @@ def _homotopy(
     for _ in range(HOMOTOPY_MAX_SOLVES):
         target = min(1.0, lam + step)
         z_new, ok = run(
-            f"homotopy {target:.3f}", "optimize", z, nom.p + target * (p - nom.p), prob.bounds()
+            f"homotopy {target:.3f}", "optimize", z, nom.p + target * (p - nom.p), bounds
         )
         if ok:
             z, lam, step = z_new, target, 2.0 * step
@@ -390,6 +439,7 @@ def _refine(
     case_p: Any,
     x0: np.ndarray,
     check_step_s: float,
+    lim: Limits,
 ) -> tuple[np.ndarray, flight.RawFlight]:
     """Defect correction: shift the NLP's constraints by the check-step miss and re-solve."""
     raw = None
@@ -398,14 +448,14 @@ def _refine(
         raw = prob.model.fly(
             x0, np.radians(c.alpha_table_deg), c.meco_velocity_fps, case_p, check_step_s
         )
-        g_c = np.asarray(targets.TARGETS(raw.states[-1])).ravel()
-        miss = np.array(list(range_residuals(g_c).values()))
+        g_c = lim.box.values(raw.states[-1])
+        miss = np.array(list(lim.box.residuals(g_c).values()))
         if raw.end_reason != "meco" or np.all(miss <= REFINE_TOLERANCE) or k == REFINE_ITERATIONS:
             break
-        bias = g_c - np.asarray(targets.TARGETS(xf)).ravel()
+        bias = prob.targets(raw.states[-1], lim) - prob.targets(xf, lim)
         pb = p.copy()
         pb[-len(targets.NAMES) :] = bias
-        z_new, ok = run(f"refine at {check_step_s:g} s", "optimize", z, pb, prob.bounds())
+        z_new, ok = run(f"refine at {check_step_s:g} s", "optimize", z, pb, prob.bounds(lim))
         if not ok:
             break
         z = z_new

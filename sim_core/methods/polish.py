@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from sim_core.models import constants as C
-from sim_core.models import targets
+from sim_core.models.targets import Box
 from sim_core.sim import flight
 
 # residual outside the eq. 4.9 ranges accepted after refinement (nmi, nmi, ft, deg)
@@ -26,17 +26,11 @@ POLISH_HELD = np.array([True, True, False, False])
 N_ALPHA = len(C.ALPHA_NODES_VR_FPS)
 
 
-def range_residuals(g: np.ndarray) -> dict[str, float]:
-    """How far each target lies outside its eq. 4.9 range (0 inside) in its own unit."""
-    lo, hi = np.array(targets.LOWER), np.array(targets.UPPER)
-    miss = np.maximum(lo - g, 0.0) + np.maximum(g - hi, 0.0)
-    return {name: float(m) for name, m in zip(targets.NAMES, miss, strict=True)}
-
-
-def inside(raw: flight.RawFlight) -> bool:
-    """Whether a flight's end state meets eq. 4.9 to the refinement tolerance."""
-    g = np.asarray(targets.TARGETS(raw.states[-1])).ravel()
-    return bool(np.all(np.array(list(range_residuals(g).values())) <= REFINE_TOLERANCE))
+def inside(raw: flight.RawFlight, box: Box) -> bool:
+    """Whether a flight's end state meets the box's eq. 4.9 ranges to the refinement
+    tolerance."""
+    g = box.values(raw.states[-1])
+    return bool(np.all(np.array(list(box.residuals(g).values())) <= REFINE_TOLERANCE))
 
 
 def polish(
@@ -46,6 +40,7 @@ def polish(
     u0: np.ndarray,
     raw: flight.RawFlight,
     step_s: float,
+    box: Box,
 ) -> tuple[np.ndarray, flight.RawFlight, int]:
     """Gauss-Newton on the check-step flight itself, for the cases defect correction leaves
     outside the ranges: the shift (check-step minus NLP targets) is not a smooth function of
@@ -58,16 +53,16 @@ def polish(
     POLISH_MARGIN inside it (the others held); the weight moves by the multipliers times that
     change, a few lb. -> (controls, flight, steps taken); u0 and `raw` when no step lands
     inside."""
-    lo, hi = np.array(targets.LOWER), np.array(targets.UPPER)
+    lo, hi = np.array(box.lower), np.array(box.upper)
     scale = np.r_[np.ones(N_ALPHA), 100.0]  # deg, then hundreds of ft/s
     u = np.asarray(u0, dtype=float) / scale
 
     def fly(uu: np.ndarray) -> tuple[flight.RawFlight, np.ndarray]:
         v = uu * scale
         r = model.fly(x0, np.radians(v[:N_ALPHA]), float(v[N_ALPHA]), case_p, step_s)
-        return r, np.asarray(targets.TARGETS(r.states[-1])).ravel()
+        return r, box.values(r.states[-1])
 
-    g = np.asarray(targets.TARGETS(raw.states[-1])).ravel()
+    g = box.values(raw.states[-1])
     for step in range(1, POLISH_ITERATIONS + 1):
         aim = np.clip(g, lo + POLISH_MARGIN, hi - POLISH_MARGIN)
         rows = (aim != g) | POLISH_HELD
@@ -78,6 +73,6 @@ def polish(
         r, g = fly(u)
         if r.end_reason != "meco":
             break
-        if inside(r):
+        if inside(r, box):
             return u * scale, r, step
     return np.asarray(u0, dtype=float), raw, step

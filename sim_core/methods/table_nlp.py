@@ -2,17 +2,23 @@
 10-node angle-of-attack table and the MECO time, and its targeter (the closest feasible
 controls), for one aero database and one integration step.
 
-Controls: the 10 angle-of-attack table values at constants.ALPHA_NODES_VR_FPS (-25..50 deg)
-and the MECO time t_f (the MECO velocity |v_I(t_f)| a result, bounded to 23..29 kft/s by a
-constraint: why, `sim_core.methods.optimize`); constraints: the ranges of eq. 4.9 on the
-MECO state (`targets.TARGETS`). Single shooting through the one flight model's right-hand
-side with RK4, so IPOPT gets exact first and second derivatives from CasADi; each NLP is
-built and compiled once per (aero database, step) and fed a case as parameters
-(`nlp_parameters`). The strategies that solve it for a case are `sim_core.methods.optimize`.
+Controls: the 10 angle-of-attack table values at the steering's nodes and the MECO time t_f
+(the MECO velocity |v_I(t_f)| a result, bounded by a constraint: why,
+`sim_core.methods.optimize`); constraints: the ranges of eq. 4.9 on the MECO state
+(`targets.PLANET_TARGETS` on the case's planet numbers). The bounds, the ranges and the
+first guess are the case's (`table_limits.limits_of`: the thesis' -25..50 deg, 23..29 kft/s,
+100..600 s and Table 4.1 for its own vehicle), given to each solve, so one compiled NLP serves
+every definition of its aero structure. Single shooting through the one flight model's
+right-hand side with RK4, so IPOPT gets exact first and second derivatives from CasADi; each
+NLP is built and compiled once per (aero database, step) and fed a case as parameters
+(`nlp_parameters`). Its fixed step count N is the thesis nominal's at the step, for every
+definition: the RK4 step t_f / N follows the case's burn. A box that holds a circular orbit
+is aimed at with `targets.ROUND_TARGETS` (`round_form`: a build of its own), whose orbit
+targets stay smooth where the eccentricity vanishes. The strategies that solve it for a case
+are `sim_core.methods.optimize`.
 """
 
 import time
-from dataclasses import dataclass
 from functools import cache, cached_property
 from typing import Any
 
@@ -21,18 +27,16 @@ import numpy as np
 
 from sim_core.compiled import codegen
 from sim_core.methods.ipopt_options import ipopt_options
+from sim_core.methods.table_limits import THESIS_NOMINAL, Controls, Limits
 from sim_core.models import constants as C
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables
 from sim_core.models.atmosphere import profile
-from sim_core.models.dynamics import N_SCALARS, N_STATE, atmosphere_at
+from sim_core.models.dynamics import N_SCALARS, N_STATE, PLANET, atmosphere_at
 from sim_core.sim import flight
 from sim_core.sim.case import Case
 from sim_core.sim.rk4 import rk4_step
 
-ALPHA_BOUNDS_DEG = (-25.0, 50.0)
-MECO_VELOCITY_BOUNDS_FPS = (23000.0, 29000.0)
-MECO_TIME_BOUNDS_S = (100.0, 600.0)
 TIGHT_BOUND_DEG = 10.0  # thesis 5.2: bounds of +-10 deg about the nominal
 DEFAULT_STEP_S = 10.0  # the NLP step [s] (compiled; README "Compiled code")
 G_SCALE = np.array([1.0, 1.0, 1000.0, 1.0, 1000.0])  # nmi, nmi, kft, deg, kft/s
@@ -44,17 +48,6 @@ N_G = len(targets.NAMES) + 1
 N_P = N_STATE + N_SCALARS + profile.N_PARAMETERS + len(targets.NAMES)
 
 
-@dataclass(frozen=True)
-class Controls:
-    """Alpha table [deg] at the thesis' relative-velocity nodes and the MECO velocity."""
-
-    alpha_table_deg: tuple[float, ...]
-    meco_velocity_fps: float
-
-
-THESIS_NOMINAL = Controls(C.ALPHA_TABLE_NOMINAL_DEG, C.MECO_VELOCITY_NOMINAL_FPS)
-
-
 class TableProblem:
     """The NLP of thesis 4.1 for one aero database and one nominal integration step.
 
@@ -62,26 +55,16 @@ class TableProblem:
     atmosphere, constraint bias); constraints g = (TARGETS + bias, |v_f|) scaled by G_SCALE.
     """
 
-    def __init__(self, aero: AeroTables | None, dt_s: float) -> None:
+    def __init__(self, aero: AeroTables | None, dt_s: float, round_form: bool = False) -> None:
         self.model = flight.table_model(aero)
+        self.round_form = round_form
         self.dt_s = dt_s
         # compiled at the default step only (what `ascent build` builds); the finer step of
         # the rare second try runs on CasADi's virtual machine rather than make a run wait
         # minutes for gcc or the cold build pay for what 1,000 thesis cases never use
         self.compiled = dt_s == DEFAULT_STEP_S
-        nominal = Case()
-        raw = self.model.fly(
-            nominal.initial_state(),
-            np.radians(C.ALPHA_TABLE_NOMINAL_DEG),
-            C.MECO_VELOCITY_NOMINAL_FPS,
-            nominal.parameters(),
-            dt_s,
-        )
-        self.n_steps = max(1, round(float(raw.states[-1, 7]) / dt_s))
-        # what determines the compiled NLP besides sim_core's code
-        self.key = f"{self.model.key} dt={dt_s!r} n={self.n_steps}"
-        self.lbg = np.r_[targets.LOWER, MECO_VELOCITY_BOUNDS_FPS[0]] / G_SCALE
-        self.ubg = np.r_[targets.UPPER, MECO_VELOCITY_BOUNDS_FPS[1]] / G_SCALE
+        self.n_steps = step_count(dt_s)
+        self.key = library_key(self.model.key, dt_s, round_form)
         # The thesis' model is piecewise smooth (linear table interpolation, alpha-table
         # hinges, throttle limit): near an optimum IPOPT can cycle between kinks at a
         # dual infeasibility of ~1e-3 with the objective fixed to 1e-6 (0.05 lb). Accept
@@ -141,7 +124,9 @@ class TableProblem:
         x = x0
         for _ in range(self.n_steps):
             x = self.model.rk4(x, alpha, h, mult, atm) if step_function else rk4_step(f, x, h)
-        g = ca.vertcat(targets.TARGETS(x) + bias, ca.norm_2(x[3:6])) / G_SCALE
+        aim = targets.ROUND_TARGETS if self.round_form else targets.PLANET_TARGETS
+        g = ca.vertcat(aim(x, mult[PLANET]) + bias, ca.norm_2(x[3:6]))
+        g = g / G_SCALE
         return {"z": z, "p": p, "x": x, "g": g}
 
     def _optimize_nlp(self, graph: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -191,27 +176,59 @@ class TableProblem:
         alpha = tuple(float(a) for a in np.degrees(z[:N_ALPHA]))
         return Controls(alpha, float(np.linalg.norm(xf[3:6]))), xf
 
-    def bounds(self, center: Controls | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Variable bounds: the thesis' box, or +-TIGHT_BOUND_DEG about `center`."""
-        lo = np.full(N_ALPHA, ALPHA_BOUNDS_DEG[0])
-        hi = np.full(N_ALPHA, ALPHA_BOUNDS_DEG[1])
+    @staticmethod
+    def bounds(limits: Limits, center: Controls | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds: the limits' box, or +-TIGHT_BOUND_DEG about `center` within it."""
+        lo = np.full(N_ALPHA, limits.alpha_deg[0])
+        hi = np.full(N_ALPHA, limits.alpha_deg[1])
         if center is not None:
             a = np.asarray(center.alpha_table_deg)
             lo = np.maximum(lo, a - TIGHT_BOUND_DEG)
             hi = np.minimum(hi, a + TIGHT_BOUND_DEG)
         return (
-            np.r_[np.radians(lo), MECO_TIME_BOUNDS_S[0] / T_SCALE_S],
-            np.r_[np.radians(hi), MECO_TIME_BOUNDS_S[1] / T_SCALE_S],
+            np.r_[np.radians(lo), limits.meco_time_s[0] / T_SCALE_S],
+            np.r_[np.radians(hi), limits.meco_time_s[1] / T_SCALE_S],
+        )
+
+    def targets(self, x: np.ndarray, limits: Limits) -> np.ndarray:
+        """The NLP's four targets of a state (8), unbiased, on the limits' planet."""
+        box = limits.box
+        return box.round_values(x) if self.round_form else box.values(x)
+
+    def target_bounds(self, limits: Limits) -> tuple[np.ndarray, np.ndarray]:
+        """The (lower, upper) ranges of `targets`: the box's, in the NLP's form."""
+        box = limits.box
+        return box.round_bounds() if self.round_form else (np.array(box.lower), np.array(box.upper))
+
+    def target_miss(self, g: np.ndarray, limits: Limits) -> float:
+        """The largest distance of `targets` values g outside their ranges (0 inside)."""
+        lo, hi = self.target_bounds(limits)
+        return float(np.max(np.maximum(lo - g, 0.0) + np.maximum(g - hi, 0.0)))
+
+    def constraint_bounds(self, limits: Limits) -> tuple[np.ndarray, np.ndarray]:
+        """The constraints' (lower, upper) bounds, scaled: the targets', then the MECO
+        speed."""
+        lo, hi = self.target_bounds(limits)
+        return (
+            np.r_[lo, limits.meco_velocity_fps[0]] / G_SCALE,
+            np.r_[hi, limits.meco_velocity_fps[1]] / G_SCALE,
         )
 
     def solve(
-        self, solver: str, z0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]
+        self,
+        solver: str,
+        z0: np.ndarray,
+        p: np.ndarray,
+        bounds: tuple[np.ndarray, np.ndarray],
+        limits: Limits,
     ) -> tuple[np.ndarray, dict[str, Any], np.ndarray, float]:
-        """One IPOPT run -> (z, stats, constraint multipliers, wall time)."""
+        """One IPOPT run -> (z, stats, constraint multipliers, wall time); the constraints'
+        ranges are the limits' box and MECO speeds."""
         fn = self.optimizer if solver == "optimize" else self.targeter
         pp = p if solver == "optimize" else np.r_[p, z0]
+        lbg, ubg = self.constraint_bounds(limits)
         t0 = time.perf_counter()
-        sol = fn(x0=z0, p=pp, lbx=bounds[0], ubx=bounds[1], lbg=self.lbg, ubg=self.ubg)
+        sol = fn(x0=z0, p=pp, lbx=bounds[0], ubx=bounds[1], lbg=lbg, ubg=ubg)
         wall = time.perf_counter() - t0
         return np.asarray(sol["x"]).ravel(), fn.stats(), np.asarray(sol["lam_g"]).ravel(), wall
 
@@ -222,10 +239,40 @@ class TableProblem:
         return -W_SCALE_LB * np.asarray(out[3]).ravel()
 
 
+LIBRARIES = (
+    "table_end_state",
+    *(f"{nlp}_{part}" for nlp in ("table_opt", "table_target") for part in codegen.NLP_PARTS),
+)
+"""The compiled libraries of one NLP (`TableProblem`), each keyed by `library_key`."""
+
+
+def library_key(aero_digest: str, dt_s: float, round_form: bool = False) -> str:
+    """What determines the compiled NLP besides sim_core's code: the aero tables' digest, the
+    step, the step count and the targets' form."""
+    return f"{aero_digest} dt={dt_s!r} n={step_count(dt_s)}" + (" round" if round_form else "")
+
+
 @cache
-def problem(aero: AeroTables | None = None, dt_s: float = DEFAULT_STEP_S) -> TableProblem:
-    """The NLP for (aero, step), built once per process."""
-    return TableProblem(aero, dt_s)
+def step_count(dt_s: float) -> int:
+    """The NLP's fixed RK4 step count at the step dt_s [s]: the thesis nominal's (Table 4.1
+    flown on the stand-in aero), for every aero database and definition."""
+    nominal = Case()
+    raw = flight.table_model().fly(
+        nominal.initial_state(),
+        np.radians(THESIS_NOMINAL.alpha_table_deg),
+        THESIS_NOMINAL.meco_velocity_fps,
+        nominal.parameters(),
+        dt_s,
+    )
+    return max(1, round(float(raw.states[-1, 7]) / dt_s))
+
+
+@cache
+def problem(
+    aero: AeroTables | None = None, dt_s: float = DEFAULT_STEP_S, round_form: bool = False
+) -> TableProblem:
+    """The NLP for (aero, step, targets' form), built once per process."""
+    return TableProblem(aero, dt_s, round_form)
 
 
 def nlp_parameters(case: Case, bias: np.ndarray | None = None) -> np.ndarray:

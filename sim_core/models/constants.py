@@ -77,6 +77,12 @@ FLIGHT_PATH_R_INITIAL_DEG: float = _START["flight_path_r_deg"]
 ALPHA_NODES_VR_FPS: tuple[float, ...] = tuple(_STEERING["alpha_nodes_velocity_r_fps"])
 ALPHA_TABLE_NOMINAL_DEG: tuple[float, ...] = tuple(_STEERING["alpha_guess_deg"])
 MECO_VELOCITY_NOMINAL_FPS: float = _STEERING["meco_velocity_i_guess_fps"]
+# the bounds of the trajectory-optimization NLP (sim_core.methods.table_limits)
+ALPHA_RANGE_DEG: tuple[float, float] = tuple(_STEERING["nlp_bounds"]["alpha_range_deg"])
+MECO_VELOCITY_RANGE_FPS: tuple[float, float] = tuple(
+    _STEERING["nlp_bounds"]["meco_velocity_i_range_fps"]
+)
+MECO_TIME_RANGE_S: tuple[float, float] = tuple(_STEERING["nlp_bounds"]["meco_time_range_s"])
 
 # --- target at MECO (thesis eq. 4.9): (low, high) ranges --------------------------------------
 TARGET_PERIGEE_NMI: tuple[float, float] = tuple(_TARGET["perigee_altitude_range_nmi"])

@@ -62,7 +62,7 @@ def planet_of(scalars: Any) -> PlanetNumbers:
     return PlanetNumbers.symbolic(scalars[PLANET])
 
 
-def _geodetic_sc(r: Any, planet: PlanetNumbers) -> tuple[Any, Any, Any]:
+def geodetic_on(r: Any, planet: PlanetNumbers) -> tuple[Any, Any, Any]:
     """`frames.geodetic_sc` on the planet's ellipsoid."""
     folded = (planet.e2_a_ft, planet.ep2_b_ft, planet.a2_ft2)
     return frames.bowring_sc(
@@ -74,7 +74,7 @@ def _altitude_function(planet_input: bool) -> ca.Function:
     x = ca.SX.sym("x", N_STATE)
     pv = ca.SX.sym("planet", planet_numbers.N_NUMBERS)
     planet = PlanetNumbers.symbolic(pv) if planet_input else planet_numbers.THESIS
-    _, _, h = _geodetic_sc(x[0:3], planet)
+    _, _, h = geodetic_on(x[0:3], planet)
     if planet_input:
         return ca.Function("altitude_gd_p", [x, pv], [h])
     return ca.Function("altitude_gd", [x], [h])
@@ -133,7 +133,7 @@ def kinematics(
     """Frames, geodetic position, local-horizontal velocities and the air-relative velocity;
     atm_values: the profile's channel values at this altitude (`atmosphere_at`)."""
     r, v, w, t = x[0:3], x[3:6], x[6], x[7]
-    sl, cl, h = _geodetic_sc(r, planet)
+    sl, cl, h = geodetic_on(r, planet)
     rxy = ca.sqrt(r[0] * r[0] + r[1] * r[1])
     north, east, down = frames.ned_basis_sc(sl, cl, r[1] / rxy, r[0] / rxy)  # ECI axes
     up = -down

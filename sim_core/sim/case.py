@@ -16,7 +16,7 @@ from sim_core.models import constants as C
 from sim_core.models import frames
 from sim_core.models import planet_numbers as planets
 from sim_core.models import vehicle_numbers as vehicles
-from sim_core.models.aero import standin_sha256
+from sim_core.models.aero import AeroTables, standin_sha256, unit_tables
 from sim_core.models.atmosphere.planet_profile import planet_profile
 from sim_core.models.atmosphere.profile import ALTITUDE_GRID_FT, AtmosphereProfile, us76_profile
 from sim_core.models.dynamics import THESIS_GUARDS, THESIS_NODE_MAP
@@ -187,6 +187,14 @@ class Case(BaseModel):
                 "this definition cannot fly yet: it changes what the compiled code holds "
                 "as the thesis': " + ", ".join(differ)
             )
+
+    def aero_tables(self) -> AeroTables | None:
+        """The aero tables the case flies by default: `aero.unit_tables` for constant aero
+        (its coefficients fly as factors, `aero_constants`), None (the stand-in's) for
+        tables."""
+        if self.definition is None or self.definition.vehicle.aero.kind == "table":
+            return None
+        return unit_tables()
 
     def aero_constants(self) -> tuple[float, float, float]:
         """(CD, CL, CM) of constant aero, flown as factors on the case's multipliers over

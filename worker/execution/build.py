@@ -26,29 +26,36 @@ def triggers() -> dict[str, Callable[[], None]]:
 
 
 def _build_constant_aero() -> None:
-    """What open loop compiles for constant-aero vehicles (`aero.unit_tables`: one structure
-    for all of them)."""
+    """What open loop and optimize compile for constant-aero vehicles (`aero.unit_tables`:
+    one structure for all of them): the flight model and the optimization NLP."""
+    from sim_core.methods import table_nlp
     from sim_core.models.aero import unit_tables
     from sim_core.sim import flight
 
     m = flight.table_model(unit_tables())
     _ = m.chunk, m.meco_c, m.outputs
+    for round_form in (False, True):
+        _ = table_nlp.problem(unit_tables(), table_nlp.DEFAULT_STEP_S, round_form).targeter
 
 
 CONSTANT_AERO_LIBRARIES = ("chunk_table", "meco_table", "outputs_table")
-"""The libraries `_build_constant_aero` compiles (`flight.FlightModel`'s, keyed by the digest)."""
+"""The flight model's libraries `_build_constant_aero` compiles (keyed by the digest; the
+NLP's are `table_nlp.LIBRARIES`)."""
 
 
 def missing_constant_aero() -> dict[str, str]:
     """The constant-aero libraries not cached (library -> trigger), found without constructing
-    the model."""
+    the model or the NLP."""
+    from sim_core.methods import table_nlp
     from sim_core.models.aero import unit_tables
 
     digest = unit_tables().digest
+    keys = [(name, digest) for name in CONSTANT_AERO_LIBRARIES]
+    for round_form in (False, True):
+        nlp_key = table_nlp.library_key(digest, table_nlp.DEFAULT_STEP_S, round_form)
+        keys += [(name, nlp_key) for name in table_nlp.LIBRARIES]
     return {
-        name: "constant-aero"
-        for name in CONSTANT_AERO_LIBRARIES
-        if not codegen.library_path(name, digest).exists()
+        name: "constant-aero" for name, key in keys if not codegen.library_path(name, key).exists()
     }
 
 

@@ -45,7 +45,7 @@ import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
 from worker.campaign import CampaignDefinition
-from worker.execution.build import build_all
+from worker.execution.build import build_all, build_libraries, missing_constant_aero
 from worker.execution.executors import (
     BROKEN,
     EXECUTOR_GIVE_UP_S,
@@ -58,7 +58,12 @@ from worker.execution.executors import (
 from worker.execution.faults import fault_point
 from worker.execution.heartbeat import Heartbeat
 from worker.execution.methods import RunFailed
-from worker.execution.prepare import load_definition, prepare_step, unprepared_campaigns
+from worker.execution.prepare import (
+    load_definition,
+    nominal_case,
+    prepare_step,
+    unprepared_campaigns,
+)
 from worker.execution.task import execute_run
 from worker.settings import CHUNK_CASES
 from worker.store import queue
@@ -174,16 +179,26 @@ class Worker:
         if _COMPILED_READY:
             return
 
-        def progress(k: int, n: int, b: Any) -> None:
-            self.report_status(f"preparing compiled code ({k} of {n}): {b.name}")
-
-        build_all(progress)
+        build_all(self._build_progress)
         _COMPILED_READY = True
+
+    def _build_progress(self, k: int, n: int, b: Any) -> None:
+        self.report_status(f"preparing compiled code ({k} of {n}): {b.name}")
 
     def _definition(self, campaign_id: int) -> CampaignDefinition:
         if campaign_id not in self._definitions:
-            self._definitions[campaign_id] = self.db.call(load_definition, self.engine, campaign_id)
+            d = self.db.call(load_definition, self.engine, campaign_id)
+            self._prepare_definition_code(d)
+            self._definitions[campaign_id] = d
         return self._definitions[campaign_id]
+
+    def _prepare_definition_code(self, d: CampaignDefinition) -> None:
+        """Build what the campaign's definition flies beyond `ascent build`'s libraries (a
+        constant-aero vehicle: `build.missing_constant_aero`, once per machine), reporting
+        each library."""
+        case = nominal_case(d)
+        if case is not None and case.aero_tables() is not None:
+            build_libraries(missing_constant_aero(), self._build_progress)
 
     def run(
         self,

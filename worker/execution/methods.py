@@ -187,6 +187,7 @@ class Method:
                 settings.model_dump() if isinstance(settings, MethodSettings) else settings or {}
             )
         )
+        aero = case.aero_tables() if aero is None else aero
         if not self.seeded:
             return cast(Fly, self.fly)(case, s, aero)
         return cast(SeededFly, self.fly)(
@@ -279,20 +280,11 @@ def run_openloop(case: Case, s: MethodSettings, aero: AeroTables | None = None) 
 
 def _default_controls(case: Case, aero: AeroTables | None) -> tuple[tuple[float, ...], float]:
     """The alpha table [deg] and MECO speed [ft/s] open loop flies by default: the nominal
-    optimum of `optimize` for aero tables; for constant aero (which has no nominal optimum of
-    its own) the mission's first guesses, each else the stand-in's nominal optimum."""
+    optimum of `optimize` for the case's definition and aero."""
     from sim_core.methods.optimize import nominal_optimum
 
-    d = case.definition
-    if d is None or d.vehicle.aero.kind == "table":
-        nom = nominal_optimum(aero).controls
-        return nom.alpha_table_deg, nom.meco_velocity_fps
-    nom = nominal_optimum().controls
-    steering = d.resolved().mission.steering
-    return (
-        steering.alpha_guess_deg or nom.alpha_table_deg,
-        steering.meco_velocity_i_guess_fps or nom.meco_velocity_fps,
-    )
+    nom = nominal_optimum(aero, case=case).controls
+    return nom.alpha_table_deg, nom.meco_velocity_fps
 
 
 def fly_optimum(

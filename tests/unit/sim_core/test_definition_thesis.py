@@ -7,7 +7,6 @@ test_constants_from_definition pins those constants to the thesis' literals."""
 import pytest
 
 from sim_core.definition import load
-from sim_core.methods import table_nlp
 from sim_core.models import constants as C
 from sim_core.models.atmosphere import us76
 from sim_core.sim import results
@@ -64,9 +63,9 @@ EQUAL = [
     ("mission.steering.alpha_guess_deg", C.ALPHA_TABLE_NOMINAL_DEG),
     ("mission.steering.meco_velocity_i_guess_fps", C.MECO_VELOCITY_NOMINAL_FPS),
     ("mission.steering.nlp_bounds.kind", "user"),
-    ("mission.steering.nlp_bounds.alpha_range_deg", table_nlp.ALPHA_BOUNDS_DEG),
-    ("mission.steering.nlp_bounds.meco_velocity_i_range_fps", table_nlp.MECO_VELOCITY_BOUNDS_FPS),
-    ("mission.steering.nlp_bounds.meco_time_range_s", table_nlp.MECO_TIME_BOUNDS_S),
+    ("mission.steering.nlp_bounds.alpha_range_deg", (-25.0, 50.0)),
+    ("mission.steering.nlp_bounds.meco_velocity_i_range_fps", (23000.0, 29000.0)),
+    ("mission.steering.nlp_bounds.meco_time_range_s", (100.0, 600.0)),
 ]
 
 

@@ -12,7 +12,9 @@ import pytest
 
 from sim_core.methods import optimize, table_nlp
 from sim_core.methods.free_control import optimize_free
+from sim_core.methods.table_limits import THESIS_LIMITS
 from sim_core.models import targets
+from sim_core.models.targets import THESIS_BOX
 from sim_core.sim.case import Case
 
 
@@ -55,13 +57,13 @@ def test_optimum_is_a_real_optimum(nominal, node, delta_deg):
     nom = optimize.nominal_optimum()
     z0 = nom.z.copy()
     z0[node] += np.radians(delta_deg)
-    lo, hi = prob.bounds()
+    lo, hi = prob.bounds(THESIS_LIMITS)
     lo[node] = hi[node] = z0[node]
-    z, stats, _, _ = prob.solve("optimize", z0, p, (lo, hi))
+    z, stats, _, _ = prob.solve("optimize", z0, p, (lo, hi), THESIS_LIMITS)
     assert stats["success"], stats["return_status"]
     _, xf = prob.controls(z, p)
     g = np.asarray(targets.TARGETS(xf)).ravel()
-    assert max(optimize.range_residuals(g).values()) < 1e-4  # re-targeted
+    assert max(THESIS_BOX.residuals(g).values()) < 1e-4  # re-targeted
     assert xf[6] <= nom.weight_lb + 0.01
 
 
@@ -69,7 +71,7 @@ def test_free_control_optimum_is_never_below_the_table(nominal):
     free = optimize_free(Case(), table=nominal)
     assert free.converged, free.status
     assert free.injected_weight_lb >= free.table_weight_lb - 0.5
-    assert max(optimize.range_residuals(np.array(list(free.targets.values()))).values()) < 1e-4
+    assert max(THESIS_BOX.residuals(np.array(list(free.targets.values()))).values()) < 1e-4
     print(f"parameterization gap: {free.gap_lb:.1f} lb")
 
 
