@@ -18,6 +18,7 @@ from pydantic import ValidationError
 from service.cli.errors import UserError
 from sim_core.compiled import codegen
 from sim_core.definition import DefinitionError
+from sim_core.methods.table_limits import box_of
 from sim_core.models import constants as C
 from sim_core.models.aero import AeroTableError, AeroTables, load_tables, unit_tables
 from sim_core.models.atmosphere.profile_files import (
@@ -95,12 +96,14 @@ def _definition_case(args: argparse.Namespace) -> Case | None:
     return nominal_case(loaded.definition, loaded.digest) or Case()
 
 
-def _build_constant_aero() -> None:
-    """Build open loop's code for constant-aero vehicles if it is not cached, saying so, with
-    `ascent build`'s progress lines."""
+def _build_constant_aero(case: Case, method: str) -> None:
+    """Build the code of constant-aero vehicles the flight needs if it is not cached (the
+    flight model; the NLP of the case's box unless open loop flies its given table), saying
+    so, with `ascent build`'s progress lines."""
     from worker.execution.build import build_libraries, missing_constant_aero, progress_line
 
-    todo = missing_constant_aero()
+    forms = () if method == "openloop" else (box_of(case).round,)
+    todo = missing_constant_aero(forms)
     if codegen.compiler() is None or not todo:
         return
     print(
@@ -114,7 +117,7 @@ def _build_constant_aero() -> None:
     )
 
 
-def _read_aero(path: str | None, case: Case) -> AeroTables | None:
+def _read_aero(path: str | None, case: Case, method: str) -> AeroTables | None:
     """The aero tables flown: `--aero`'s, the unit tables of a constant-aero vehicle (its
     coefficients fly as factors on the case's multipliers, `Case.aero_constants`), else None
     (the stand-in)."""
@@ -122,7 +125,7 @@ def _read_aero(path: str | None, case: Case) -> AeroTables | None:
     if path is not None and constant:
         raise UserError('--aero: the vehicle\'s aero is constant (kind = "constant")')
     if constant:
-        _build_constant_aero()
+        _build_constant_aero(case, method)
         return unit_tables()
     if path is None:
         return None
@@ -170,7 +173,7 @@ def _fly(args: argparse.Namespace) -> tuple[Case, FlightResult, dict[str, object
     case = _with_atmosphere(
         _definition_case(args) or _read_case(args.case), args.atmosphere, args.atmosphere_format
     )
-    aero = _read_aero(args.aero, case)
+    aero = _read_aero(args.aero, case, args.method)
     settings = _method_settings(args)
     method = METHODS[args.method]
     if args.free_control and method.name != OPTIMUM:

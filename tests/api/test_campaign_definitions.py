@@ -77,10 +77,10 @@ def test_a_variant_flies_openloop_and_optimize_and_is_stored_and_exported(tmp_pa
 def test_what_cannot_fly_is_a_422_naming_the_method_and_why(client):
     url = "/api/v1/campaigns"
     gto = problem(client.post(url, json={"cases": 2, "vehicle": "centaur-gto"}), 422)
-    first = gto["errors"][0]
-    assert first["loc"] == ["body", "methods", 0], gto
-    assert first["msg"].startswith("optimize cannot fly centaur-gto")
-    assert "mission.target" in first["msg"] and "mission.target" in gto["detail"]
+    first = gto["errors"][0]  # the default methods: optimize flies it, pc (the next) not yet
+    assert first["loc"] == ["body", "methods", 1], gto
+    assert first["msg"].startswith("pc cannot fly centaur-gto")
+    assert "only the thesis definition" in first["msg"] and "pc cannot" in gto["detail"]
     pc = problem(client.post(url, json={"cases": 2, "methods": ["pc"], "vehicle": _lighter()}), 422)
     assert pc["errors"][0]["loc"] == ["body", "methods", 0]
     assert "pc cannot fly lighter" in pc["detail"] and "only the thesis definition" in pc["detail"]
@@ -101,7 +101,7 @@ def test_vehicles_lists_the_shipped_definitions(client):
     thesis = by["thesis-tsto"]
     assert thesis["definition_sha256"] == definitions.thesis().digest
     assert thesis["mass_initial_lb"] == 304863.0 and "pc" in thesis["methods"]
-    assert by["centaur-gto"]["methods"] == []  # its numbers are still compiled literals
+    assert by["centaur-gto"]["methods"] == ["openloop", "optimize"]  # so far
 
 
 def test_a_campaign_stored_without_a_definition_loads_as_the_thesis(client):

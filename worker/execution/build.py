@@ -43,15 +43,16 @@ CONSTANT_AERO_LIBRARIES = ("chunk_table", "meco_table", "outputs_table")
 NLP's are `table_nlp.LIBRARIES`)."""
 
 
-def missing_constant_aero() -> dict[str, str]:
-    """The constant-aero libraries not cached (library -> trigger), found without constructing
-    the model or the NLP."""
+def missing_constant_aero(nlp_forms: Sequence[bool] = (False, True)) -> dict[str, str]:
+    """The constant-aero libraries not cached (library -> trigger): the flight model's and
+    the NLP's of `nlp_forms` (`table_nlp.TableProblem.round_form`), found without
+    constructing the model or the NLP."""
     from sim_core.methods import table_nlp
     from sim_core.models.aero import unit_tables
 
     digest = unit_tables().digest
     keys = [(name, digest) for name in CONSTANT_AERO_LIBRARIES]
-    for round_form in (False, True):
+    for round_form in nlp_forms:
         nlp_key = table_nlp.library_key(digest, table_nlp.DEFAULT_STEP_S, round_form)
         keys += [(name, nlp_key) for name in table_nlp.LIBRARIES]
     return {

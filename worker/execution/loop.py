@@ -44,6 +44,7 @@ from typing import Any
 import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
+from sim_core.methods.table_limits import box_of
 from worker.campaign import CampaignDefinition
 from worker.execution.build import build_all, build_libraries, missing_constant_aero
 from worker.execution.executors import (
@@ -198,7 +199,8 @@ class Worker:
         each library."""
         case = nominal_case(d)
         if case is not None and case.aero_tables() is not None:
-            build_libraries(missing_constant_aero(), self._build_progress)
+            forms = (box_of(case).round,)
+            build_libraries(missing_constant_aero(forms), self._build_progress)
 
     def run(
         self,

@@ -70,7 +70,12 @@ class MethodSettings(BaseModel):
         max_length=len(C.ALPHA_NODES_VR_FPS),
         description="open-loop alpha table; default: the nominal optimum's",
     )
-    meco_velocity_fps: float | None = Field(None, ge=20000.0, le=30000.0)
+    meco_velocity_fps: float | None = Field(
+        None,
+        gt=0.0,
+        le=60000.0,  # above the escape speed at any altitude of the Earth's
+        description="open-loop MECO inertial speed [ft/s]; default: the nominal optimum's",
+    )
     nn_model_path: str | None = Field(
         None,
         description="nn / nn-thesis model: a shipped model's name (default, thesis-1sigma) or a "

@@ -73,18 +73,14 @@ def test_the_vacuum_stage_flies_open_loop_building_its_code_once(tmp_path):
     assert s["perigee_altitude_nmi"] < s["apogee_altitude_nmi"] and not s["in_target_box"]
     again = ascent(*args, env=env)
     assert again.stdout == out.stdout and "building" not in again.stderr  # built once
-    built = ascent("build", "--constant-aero", env=env)
-    assert built.returncode == 0 and "up to date" in built.stderr, built.stderr
-    opt = _fly("--vehicle", "simple-vacuum", "--method", "optimize")
-    assert opt.returncode == 2 and "mission.target" in opt.stderr
 
 
 def test_what_cannot_fly_yet_is_one_line_naming_it(tmp_path):
     pc = _fly("--vehicle", str(_variant(tmp_path, 1.1)), "--method", "pc")
     assert pc.returncode == 2 and "--method pc" in pc.stderr and "Traceback" not in pc.stderr
     assert "only the thesis definition" in pc.stderr
-    gto = _fly("--vehicle", "centaur-gto", "--method", "optimize")
-    assert gto.returncode == 2 and "--method optimize" in gto.stderr
-    assert "mission.target" in gto.stderr and "Traceback" not in gto.stderr
+    gto = _fly("--vehicle", "centaur-gto", "--method", "peg")
+    assert gto.returncode == 2 and "--method peg" in gto.stderr
+    assert "only the thesis definition" in gto.stderr and "Traceback" not in gto.stderr
     bad = _fly("--vehicle", "no-such-vehicle")
     assert bad.returncode == 2 and "--vehicle" in bad.stderr and "Traceback" not in bad.stderr

@@ -171,6 +171,8 @@ def test_a_stress_start_over_3g_gives_ipopt_finite_derivatives():
     nom = optimize.nominal_optimum()
     case = Case.model_validate_json(NAN_CASE.read_text())
     p = table_nlp.nlp_parameters(case, nom.bias_1s)
-    _, stats, _, _ = prob.solve("optimize", nom.z, p, prob.bounds(nom.controls))
+    _, stats, _, _ = prob.solve(
+        "optimize", nom.z, p, prob.bounds(THESIS_LIMITS, nom.controls), THESIS_LIMITS
+    )
     assert stats["return_status"] != "Invalid_Number_Detected"
     assert stats["iter_count"] > 0
