@@ -215,8 +215,11 @@ def first_guess(prob: TableProblem, p: np.ndarray, lim: Limits) -> Controls:
         if not lim.alpha_deg[0] <= a <= lim.alpha_deg[1]:
             continue
         raw = prob.model.fly(
-            p[:N_STATE], np.radians([a] * N_ALPHA), lim.guess_meco_velocity_fps,
-            p[N_STATE:-4], prob.dt_s,
+            p[:N_STATE],
+            np.radians([a] * N_ALPHA),
+            lim.guess_meco_velocity_fps,
+            p[N_STATE:-4],
+            prob.dt_s,
         )
         if raw.end_reason != "meco":
             continue

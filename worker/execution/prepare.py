@@ -166,9 +166,7 @@ def resolve_settings(d: CampaignDefinition) -> CampaignDefinition:
     if case is None:
         nom = nominal_optimum().controls  # the same call as run_openloop's default
     else:
-        opt = optimize_case(
-            case, case.aero_tables(), dt_s=s.optimize_step_s, check_step_s=s.step_s
-        )
+        opt = optimize_case(case, case.aero_tables(), dt_s=s.optimize_step_s, check_step_s=s.step_s)
         if not opt.converged:
             raise ValueError(f"openloop: the nominal case does not optimize ({opt.reason})")
         nom = opt.controls
