@@ -58,12 +58,13 @@ def test_a_method_that_cannot_fly_is_one_line_naming_it(tmp_path):
         "--vehicle",
         "centaur-gto",
         "--methods",
-        "optimize",
+        "pc",
         *sa,
         tmp_path=tmp_path,
     )
     assert rc == 2 and len(err.strip().splitlines()) == 1, err
-    assert "field methods.0: optimize cannot fly centaur-gto" in err and "mission.target" in err
+    assert "field methods.0: pc cannot fly centaur-gto" in err
+    assert "only the thesis definition" in err
     rc, _, err = run(
         "campaign",
         "run",
