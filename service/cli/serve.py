@@ -26,7 +26,10 @@ settings passed in the environment); the worker child, if any, is still one, sta
 stopped by this (the supervising) process. A stop signal reaches every API process: each
 then gives up its waiting plot renders, and the supervisor stops the worker child at once.
 Each API process keeps its own submit rate buckets (ASCENT_SUBMIT_RATE_PER_MIN is per
-process) and its own caches of plots and statistics.
+process) and its own caches of plots and statistics. An address that cannot be bound (a port
+in use) ends `serve` with one line naming it and the system's reason (exit code 2); an API
+process that fails to start stops the others, and `serve` ends with one line naming it (exit
+code 1).
 """
 
 import argparse
@@ -34,6 +37,7 @@ import ipaddress
 import logging
 import os
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -230,11 +234,12 @@ def cmd_serve(args: argparse.Namespace) -> int:
         }
         config = uvicorn.Config(app, factory=True, workers=settings.api_workers, **common)
         try:
-            _supervisor(config, supervisor).run()
+            api = _supervisor(config, supervisor)
+            api.run()
         finally:
             if supervisor is not None:
                 supervisor.stop()
-        return 0
+        return 0 if api.signalled else _failed_to_start(api)
     config = uvicorn.Config(app, **common)
     for name in ("uvicorn.access", "uvicorn.error"):  # after uvicorn configured its logging
         logging.getLogger(name).addFilter(RedactTokens())
@@ -299,23 +304,55 @@ def _server(config: Any, supervisor: WorkerSupervisor | None) -> Any:
     return Server(config)
 
 
+def _bind(host: str, port: int) -> socket.socket:
+    """The API processes' socket on host:port, bound as uvicorn binds one (SO_REUSEADDR,
+    inherited by the processes); UserError naming the address and the system's reason when
+    it cannot be (a port in use)."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host.strip("[]"), port))
+    except OSError as exc:
+        sock.close()
+        raise UserError(f"cannot serve on {host}:{port}: {exc.strerror}") from None
+    sock.set_inheritable(True)
+    return sock
+
+
+def _failed_to_start(api: Any) -> int:
+    """Exit code 1 and one line when uvicorn's supervisor stopped by itself: an API process
+    failed to start (its error is logged above), and the others were stopped."""
+    from uvicorn.config import STARTUP_FAILURE
+
+    pids = [p.pid for p in api.processes if p.exitcode == STARTUP_FAILURE]
+    which = f"pid {', '.join(map(str, pids))}" if pids else "an API process"
+    print(f"ascent: error: {which} failed to start (its error is above)", file=sys.stderr)
+    return 1
+
+
 def _supervisor(config: Any, supervisor: WorkerSupervisor | None) -> Any:
     """uvicorn's supervisor of the API processes that, on the stop signal, also stops the
-    worker child at once (it then stops the API processes itself)."""
+    worker child at once (it then stops the API processes itself); `signalled` once a stop
+    signal came (else it stopped because an API process failed to start)."""
     from uvicorn.supervisors import Multiprocess
 
     class Supervisor(Multiprocess):
+        signalled = False
+
         def handle_int(self) -> None:
+            self.signalled = True
             if supervisor is not None:
                 supervisor.stop_soon()
             super().handle_int()
 
         def handle_term(self) -> None:
+            self.signalled = True
             if supervisor is not None:
                 supervisor.stop_soon()
             super().handle_term()
 
-    return Supervisor(config, sockets=[config.bind_socket()])
+    return Supervisor(config, sockets=[_bind(config.host, config.port)])
 
 
 def add_serve_command(subparsers: Any) -> None:
