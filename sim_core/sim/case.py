@@ -225,13 +225,19 @@ class Case(BaseModel):
             return None
         return (1.0 / a, -b / a)
 
+    def propellant_enforced(self) -> bool:
+        """Does the definition enforce its vehicle's propellant load: is the weight floor the
+        dry mass (`guards`), so that a flight reaching it ends "propellant_depleted"
+        (`flight.end_reason`)?"""
+        return self.definition is not None and self.definition.vehicle.propellant_limit_enforced
+
     def guards(self) -> tuple[float, float]:
         """The run guards (`dynamics.GUARDS`): the weight floor [lb] (the dry mass when the
         definition enforces its propellant load) and the dynamic pressure limit [psf]."""
         if self.definition is None:
             return THESIS_GUARDS
         v = self.definition.vehicle
-        floor = v.mass_final_lb if v.propellant_limit_enforced else C.WEIGHT_FLOOR_LB
+        floor = v.mass_final_lb if self.propellant_enforced() else C.WEIGHT_FLOOR_LB
         return (floor, C.DYNAMIC_PRESSURE_LIMIT_PSF)
 
     def initial_state(self) -> np.ndarray:

@@ -54,6 +54,15 @@ class GuidanceFailed(Exception):
         return (type(self), (self.reason, self.details))
 
 
+def ended_before_meco(
+    case: Case, end: str, x: np.ndarray, where: str = "", details: dict[str, Any] | None = None
+) -> GuidanceFailed:
+    """The failure of a flight of `case` that ended by `end` (an END_REASONS entry other than
+    MECO, as the user reads it: `flight.end_reason`) at the state x, `where` appended."""
+    reason = flight.end_reason(end, case.propellant_enforced())
+    return GuidanceFailed(f"vehicle ended by {reason} at t = {float(x[7]):.1f} s{where}", details)
+
+
 @cache
 def _outer_step(aero: AeroTables | None = None) -> tuple[ca.Function, ca.Function]:
     """The pitch model's guarded RK4 step and MECO location, compiled (outer loop)."""
@@ -262,5 +271,5 @@ def fly_guidance_law(
     else:
         end = "time_limit"
     if end != "meco":
-        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
+        raise ended_before_meco(case, end, x)
     return segments_result(method, segments, end, p_true, aero, log, step_s, t_start)

@@ -86,6 +86,15 @@ END_REASONS = (
     "diverged",
 )
 MECO_TOLERANCE_FPS = 0.01
+PROPELLANT_DEPLETED = "propellant_depleted"
+"""The end at the weight floor of a vehicle that enforces its propellant load: the floor is
+its dry mass (`Case.guards`), so it has burned its load (`end_reason`)."""
+
+
+def end_reason(reason: str, propellant_enforced: bool) -> str:
+    """An END_REASONS entry as a user reads it: "weight_floor" is PROPELLANT_DEPLETED for a
+    vehicle that enforces its propellant load (`Case.propellant_enforced`)."""
+    return PROPELLANT_DEPLETED if propellant_enforced and reason == "weight_floor" else reason
 
 
 def meco_check(x_meco: np.ndarray, v_meco_fps: float) -> str:

@@ -10,7 +10,7 @@ from sim_core.models import constants as C
 from sim_core.models.orbit import apsides
 from sim_core.models.propulsion import propellant_split_lb
 from sim_core.sim.case import Case
-from sim_core.sim.flight import OUTPUT_NAMES, RawFlight
+from sim_core.sim.flight import OUTPUT_NAMES, RawFlight, end_reason
 
 # eq. 4.9 tolerances: a value inside [low - tol, high + tol] is accepted, as NPSOL does
 TOL_APSIS_NMI = 0.01
@@ -81,7 +81,9 @@ class TrajectoryHistory(BaseModel):
 @dataclass(frozen=True)
 class SummaryFrame:
     """What a summary is judged in: the planet's (mu [ft^3/s^2], mean radius [ft]) for the
-    apsides (None: the thesis' literals) and the target's ranges (eq. 4.9) with tolerances."""
+    apsides (None: the thesis' literals), the target's ranges (eq. 4.9) with tolerances, and
+    whether the vehicle enforces its propellant load (its weight-floor end reads
+    "propellant_depleted", `flight.end_reason`)."""
 
     planet: tuple[float, float] | None
     perigee_nmi: tuple[float, float]
@@ -91,6 +93,7 @@ class SummaryFrame:
     apsis_tolerance_nmi: float
     altitude_tolerance_ft: float
     flight_path_tolerance_deg: float
+    propellant_enforced: bool = False
 
 
 THESIS_FRAME = SummaryFrame(
@@ -121,6 +124,7 @@ def frame_of(case: Case) -> SummaryFrame:
         _given(t.apsis_tolerance_nmi),
         _given(t.altitude_tolerance_ft),
         _given(t.flight_path_tolerance_deg),
+        case.propellant_enforced(),
     )
 
 
@@ -158,7 +162,7 @@ def summarize(raw: RawFlight, hist: np.ndarray, frame: SummaryFrame = THESIS_FRA
     used = raw.states[0, 6] - x[6]
     fuel, oxid = propellant_split_lb(used)
     return MecoSummary(
-        end_reason=raw.end_reason,
+        end_reason=end_reason(raw.end_reason, frame.propellant_enforced),
         meco_time_s=float(x[7]),
         injected_weight_lb=float(x[6]),
         propellant_fraction=float(used / raw.states[0, 6]),

@@ -79,7 +79,13 @@ from sim_core.models.dynamics import N_STATE, kinematics
 from sim_core.models.orbit import apsides_expr
 from sim_core.sim import flight, results
 from sim_core.sim.case import Case
-from sim_core.sim.closed_loop import GuidanceFailed, Segment, fly_for, segments_result
+from sim_core.sim.closed_loop import (
+    GuidanceFailed,
+    Segment,
+    ended_before_meco,
+    fly_for,
+    segments_result,
+)
 from sim_core.sim.results import HANDOVER_KEY
 
 DEFAULT_MODEL_PATH = Path(__file__).parents[2] / "data" / "nn_model_default.json"
@@ -298,9 +304,8 @@ def fly_nn(
         end = "time_limit"
     if end != "meco":
         where = "" if handover_s is None else f" ({HANDOVER_NOTE} at t = {handover_s:.1f} s)"
-        raise GuidanceFailed(
-            f"vehicle ended by {end} at t = {float(x[7]):.1f} s{where}",
-            {} if handover_s is None else {HANDOVER_KEY: handover_s},
+        raise ended_before_meco(
+            case, end, x, where, {} if handover_s is None else {HANDOVER_KEY: handover_s}
         )
     r = segments_result(method, segments, end, p_true, aero, log, step_s, t_start)
     if handover_s is None:

@@ -38,7 +38,13 @@ from sim_core.methods.pc.sequence import (
 from sim_core.models.aero import AeroTables
 from sim_core.sim import flight, results
 from sim_core.sim.case import Case
-from sim_core.sim.closed_loop import GuidanceFailed, Segment, fly_for, segments_result
+from sim_core.sim.closed_loop import (
+    GuidanceFailed,
+    Segment,
+    ended_before_meco,
+    fly_for,
+    segments_result,
+)
 
 
 def shift_warm_start(z: np.ndarray, dtg_s: float) -> tuple[np.ndarray, str]:
@@ -73,7 +79,7 @@ def fly_pc(case: Case, step_s: float = 1.0, aero: AeroTables | None = None) -> r
     )
     x = segments[-1][0][-1]
     if end != "meco":
-        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
+        raise ended_before_meco(case, end, x)
     return segments_result("pc", segments, end, p_true, aero, log, step_s, t_start)
 
 

@@ -31,7 +31,13 @@ from sim_core.methods.pc_optimal.inner_loop import (
 from sim_core.models.aero import AeroTables
 from sim_core.sim import flight, results
 from sim_core.sim.case import Case
-from sim_core.sim.closed_loop import GuidanceFailed, Segment, fly_law, segments_result
+from sim_core.sim.closed_loop import (
+    GuidanceFailed,
+    Segment,
+    ended_before_meco,
+    fly_law,
+    segments_result,
+)
 
 # --- re-optimization schedule (README, "pc-optimal") -----------------------------------------
 OPT_REOPTIMIZE_EVERY = 1_000_000  # IPOPT every k-th interval (1: every interval)
@@ -80,7 +86,7 @@ def fly_pc_optimal(
     )
     if end != "meco":
         x = segments[-1][0][-1]
-        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
+        raise ended_before_meco(case, end, x)
     return segments_result("pc-optimal", segments, end, p_true, aero, log, step_s, t_start)
 
 

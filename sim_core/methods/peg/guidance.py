@@ -50,7 +50,13 @@ from sim_core.models import trim
 from sim_core.models.aero import AeroTables
 from sim_core.sim import flight, results
 from sim_core.sim.case import Case
-from sim_core.sim.closed_loop import GuidanceFailed, Segment, fly_for, segments_result
+from sim_core.sim.closed_loop import (
+    GuidanceFailed,
+    Segment,
+    ended_before_meco,
+    fly_for,
+    segments_result,
+)
 
 GUIDANCE_INTERVAL_S = 1.0
 FINAL_HOLD_S = 0.75  # with less burn time to go, the last direction is held to MECO
@@ -220,5 +226,5 @@ def fly_peg(
     else:
         end = "time_limit"
     if end != "meco":
-        raise GuidanceFailed(f"vehicle ended by {end} at t = {float(x[7]):.1f} s")
+        raise ended_before_meco(case, end, x)
     return segments_result(options.method, segments, end, p_true, aero, log, step_s, t_start)

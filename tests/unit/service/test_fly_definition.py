@@ -14,6 +14,7 @@ from pathlib import Path
 from cli import ascent
 
 from sim_core.compiled import codegen
+from sim_core.definition import load
 from sim_core.models.aero import unit_tables
 from worker.execution.build import CONSTANT_AERO_LIBRARIES
 
@@ -88,3 +89,18 @@ def test_what_cannot_fly_yet_is_one_line_naming_it(tmp_path):
     assert "mission.target" in gto.stderr and "Traceback" not in gto.stderr
     bad = _fly("--vehicle", "no-such-vehicle")
     assert bad.returncode == 2 and "--vehicle" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_a_stage_that_burns_its_whole_load_ends_propellant_depleted():
+    # simple-vacuum enforces its load (the default): its floor is the dry mass, and a MECO
+    # command of 30,000 ft/s is beyond its 13,100 ft/s start plus 16,600 ft/s of ideal velocity
+    dry_lb = load("simple-vacuum").definition.vehicle.mass_final_lb
+    out = _fly("--json", "--vehicle", "simple-vacuum", "--meco-velocity-fps", "30000")
+    assert out.returncode == 0, out.stderr
+    s = json.loads(out.stdout)
+    assert s["end_reason"] == "propellant_depleted"
+    assert dry_lb <= s["injected_weight_lb"] < dry_lb + 106.0  # within one 1 s step's burn
+    # the thesis' limit is off (thesis 3.3.1): it burns on past its dry mass to MECO
+    thesis = json.loads(_fly("--json", "--meco-velocity-fps", "30000").stdout)
+    thesis_dry_lb = load("thesis-tsto").definition.vehicle.mass_final_lb
+    assert thesis["end_reason"] == "meco" and thesis["injected_weight_lb"] < thesis_dry_lb
