@@ -49,6 +49,8 @@ RUN_COLUMNS = (
 COLUMNS = (*RUN_COLUMNS, *(f"draw_{c}" for c in DRAW_COLUMNS), *SUMMARY_COLUMNS)
 DEFINITION_HEADER = "X-Ascent-Definition-Sha256"  # the digest of the definition flown
 DEFINITION_NAME_HEADER = "X-Ascent-Definition-Name"
+DEFINITION_KEY = "ascent.definition_sha256"  # the Parquet metadata's keys of the same
+DEFINITION_NAME_KEY = "ascent.definition_name"
 MEDIA = {"csv": "text/csv", "json": "application/json", "parquet": "application/vnd.apache.parquet"}
 
 
@@ -65,6 +67,18 @@ def _type(column: str) -> pa.DataType:
 def arrow_schema(names: list[str]) -> pa.Schema:
     """The Parquet schema of the export's `columns`."""
     return pa.schema([(c, _type(c)) for c in names])
+
+
+def definition_metadata(stored: dict[str, Any]) -> dict[str, str]:
+    """The Parquet metadata of the definition a campaign flew, from its stored definition
+    (module docstring): `ascent.definition_name`, `ascent.definition_sha256`,
+    `ascent.definition`."""
+    name, digest = definitions.stored(stored)
+    return {
+        DEFINITION_NAME_KEY: name,
+        DEFINITION_KEY: digest,
+        "ascent.definition": json.dumps(stored.get("definition")),
+    }
 
 
 def path_columns(eng: Engine, campaign_id: int) -> list[str]:
@@ -204,12 +218,7 @@ def export_campaign(
     paths = path_columns(eng, campaign_id)
     names = columns(paths)
     batches = rows(eng, campaign_id, row.n_cases, paths)
-    definition_name, digest = definitions.stored(row.definition)
-    metadata = {
-        "ascent.definition_name": definition_name,
-        "ascent.definition_sha256": digest,
-        "ascent.definition": json.dumps(row.definition.get("definition")),
-    }
+    metadata = definition_metadata(row.definition)
     body: Iterator[str] | Iterator[bytes] = (
         _parquet(batches, names, metadata)
         if format == "parquet"
@@ -220,7 +229,7 @@ def export_campaign(
     name = f"campaign{campaign_id}.{format}"
     headers = {
         "Content-Disposition": f'attachment; filename="{name}"',
-        DEFINITION_NAME_HEADER: definition_name,
-        DEFINITION_HEADER: digest,
+        DEFINITION_NAME_HEADER: metadata[DEFINITION_NAME_KEY],
+        DEFINITION_HEADER: metadata[DEFINITION_KEY],
     }
     return StreamingResponse(body, media_type=MEDIA[format], headers=headers)

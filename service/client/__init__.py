@@ -22,11 +22,12 @@ The calls (both clients):
 | `get(id)`, `cancel(id)`, `extend(id, cases)` | `Campaign` |
 | `list(status=None)` | `list[Campaign]`, newest first |
 | `wait(id, progress=True)` (`Client`: also `poll_s=1.0`, `timeout_s=None`) | the final `Campaign` |
-| `results(id)` | `pandas.DataFrame`: the export (`GET .../export?format=parquet`) |
+| `results(id)` | `DataFrame`: the export (`GET .../export?format=parquet`); `attrs`: its metadata |
 | `stats(id)` | `Stats`: the per-method table with the thesis' figures |
 | `verdicts(id)`, `verdict_table(id)` | `Verdicts`; its verdicts as a DataFrame |
 | `sensitivity(id)` | `Sensitivity`: SALib indices and failure attribution |
 | `download_mcap(id, case_index, method, path)` | the `Path` written (Foxglove opens it) |
+| `vehicles()` | `list[Vehicle]`: the shipped definitions and the methods that fly them |
 
 A definition is a `worker.campaign.CampaignDefinition`, a dict of its fields, or nothing; the
 keyword `fields` go over it (`submit(cases=4, methods=["openloop", "pc"])`), and over the
@@ -47,6 +48,7 @@ from service.client.models import (
     FieldError,
     Sensitivity,
     Stats,
+    Vehicle,
     Verdicts,
     verdicts_frame,
 )
@@ -59,6 +61,7 @@ __all__ = [
     "LocalClient",
     "Sensitivity",
     "Stats",
+    "Vehicle",
     "Verdicts",
     "verdicts_frame",
 ]

@@ -12,6 +12,7 @@ from typing import Any
 
 import httpx
 import pandas as pd
+import pyarrow.parquet as pq
 
 from service.api.problems import Problem, make
 from service.client.models import (
@@ -22,7 +23,9 @@ from service.client.models import (
     ProgressLines,
     Sensitivity,
     Stats,
+    Vehicle,
     Verdicts,
+    with_definition,
 )
 
 API = "/api/v1"
@@ -62,6 +65,11 @@ class Client(Calls):
     def get(self, campaign_id: int) -> Campaign:
         """The campaign: status, counts per method, progress and ETA, its definition."""
         return Campaign.model_validate(self._call("GET", f"/campaigns/{campaign_id}").json())
+
+    def vehicles(self) -> list[Vehicle]:
+        """The shipped definitions a campaign's `vehicle` and `mission` may name, with their
+        digest, headline numbers and the methods that fly them."""
+        return [Vehicle.model_validate(v) for v in self._call("GET", "/vehicles").json()]
 
     def list(self, status: str | None = None) -> list[Campaign]:
         """Every campaign (of `status`, if given), newest first."""
@@ -110,9 +118,12 @@ class Client(Calls):
 
     def results(self, campaign_id: int) -> pd.DataFrame:
         """One row per run: ids, status, the draws (`draw_*`) and the MECO summary (units in
-        the column names), from the Parquet export."""
+        the column names), from the Parquet export; its `attrs` the file's metadata (the
+        definition flown: `ascent.definition_name`, `ascent.definition_sha256`,
+        `ascent.definition`)."""
         r = self._call("GET", f"/campaigns/{campaign_id}/export", params={"format": "parquet"})
-        return pd.read_parquet(io.BytesIO(r.content))
+        metadata = pq.read_schema(io.BytesIO(r.content)).metadata
+        return with_definition(pd.read_parquet(io.BytesIO(r.content)), metadata)
 
     def stats(self, campaign_id: int) -> Stats:
         """The per-method table, next to the thesis' figures."""

@@ -20,7 +20,7 @@ from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException
 
-from service.api import export, problems, routes_campaigns, routes_runs, routes_verdicts
+from service.api import deps, export, problems, routes_campaigns, routes_runs, routes_verdicts
 from service.api.schemas import strict_submit
 from service.client.models import (
     ApiError,
@@ -28,7 +28,9 @@ from service.client.models import (
     Campaign,
     Sensitivity,
     Stats,
+    Vehicle,
     Verdicts,
+    with_definition,
 )
 from worker.settings import Settings
 
@@ -87,6 +89,10 @@ class LocalClient(Calls):
     def get(self, campaign_id: int) -> Campaign:
         return _answer(lambda: routes_campaigns.get_campaign(campaign_id, self.engine))
 
+    def vehicles(self) -> list[Vehicle]:
+        """The shipped definitions (as `Client.vehicles`), from this install's files."""
+        return [Vehicle.model_validate(v) for v in routes_campaigns.vehicles()]
+
     def list(self, status: str | None = None) -> list[Campaign]:
         page = _answer(lambda: routes_campaigns.list_campaigns(self.engine, status, 2**31 - 1, 0))
         return list(page.items)
@@ -116,12 +122,17 @@ class LocalClient(Calls):
         return self.get(campaign_id)
 
     def results(self, campaign_id: int) -> pd.DataFrame:
-        """The export's rows (as `Client.results`), straight from the store."""
-        n = self.get(campaign_id).n_cases
+        """The export's rows and metadata (as `Client.results`), straight from the store."""
+        row = _answer(lambda: deps.campaign_or_404(self.engine, campaign_id))
         paths = export.path_columns(self.engine, campaign_id)
-        rows = [r for batch in export.rows(self.engine, campaign_id, n, paths) for r in batch]
-        schema = export.arrow_schema(export.columns(paths))
-        return pa.Table.from_pylist(rows, schema=schema).to_pandas()
+        batches = export.rows(self.engine, campaign_id, row.n_cases, paths)
+        rows = [r for batch in batches for r in batch]
+        schema = export.arrow_schema(export.columns(paths)).with_metadata(
+            export.definition_metadata(row.definition)
+        )
+        return with_definition(
+            pa.Table.from_pylist(rows, schema=schema).to_pandas(), schema.metadata
+        )
 
     def stats(self, campaign_id: int) -> Stats:
         out = _answer(lambda: routes_campaigns.campaign_stats(campaign_id, self.engine))

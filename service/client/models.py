@@ -9,7 +9,7 @@ from typing import Any, Self
 import pandas as pd
 
 from service.api.problems import FieldError, Problem
-from service.api.schemas import CampaignOut, StatsOut
+from service.api.schemas import CampaignOut, StatsOut, VehicleOut
 from worker.analysis.sensitivity import SensitivityOut
 from worker.analysis.verdicts import Verdict, VerdictsOut
 from worker.campaign import CampaignDefinition
@@ -19,6 +19,7 @@ Campaign = CampaignOut
 Stats = StatsOut
 Verdicts = VerdictsOut
 Sensitivity = SensitivityOut
+Vehicle = VehicleOut
 FINAL = frozenset(s.value for s in CampaignStatus if s not in ACTIVE_CAMPAIGNS)
 
 
@@ -91,6 +92,15 @@ class Calls:
     def verdict_table(self, campaign_id: int) -> pd.DataFrame:
         """The verdicts as a DataFrame: one row per requirement and method."""
         return verdicts_frame(self.verdicts(campaign_id))
+
+
+def with_definition(df: pd.DataFrame, metadata: Mapping[bytes, bytes] | None) -> pd.DataFrame:
+    """`df` (`results`) with the export's `ascent.*` Parquet metadata (the definition flown:
+    service.api.export) in its `attrs`, as text."""
+    df.attrs = {
+        k.decode(): v.decode() for k, v in (metadata or {}).items() if k.startswith(b"ascent.")
+    }
+    return df
 
 
 def verdicts_frame(v: Verdicts) -> pd.DataFrame:

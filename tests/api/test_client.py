@@ -1,14 +1,19 @@
 """The Python client (service.client) against a real `ascent serve` on 127.0.0.1 with its
 worker, and in process (LocalClient) on a tiny campaign: the same calls, the same answers."""
 
+import io
+import json
+
+import httpx
 import pandas as pd
+import pyarrow.parquet as pq
 import pytest
 from apilib import fast_body
 from mcap.reader import make_reader
 from servers import AscentServer
 
 from service.api.export import columns
-from service.client import ApiError, Client, LocalClient, Sensitivity, Verdicts
+from service.client import ApiError, Client, LocalClient, Sensitivity, Vehicle, Verdicts
 from sim_core.uncertainty.dispersions import TABLE_5_1
 from worker.analysis.requirements import default_requirements
 
@@ -22,6 +27,9 @@ def _check_results(df: pd.DataFrame, cases: int, methods: list[str]) -> None:
     assert set(df["method"]) == set(methods) and set(df["status"]) == {"done"}
     assert df["injected_weight_lb"].between(30_000.0, 60_000.0).all()
     assert df["in_target_box"].dtype == bool
+    assert df.attrs["ascent.definition_name"] == "thesis-tsto"  # the export's metadata
+    assert len(df.attrs["ascent.definition_sha256"]) == 64
+    assert json.loads(df.attrs["ascent.definition"])["name"] == "thesis-tsto"
 
 
 def _check_verdicts(c: Client | LocalClient, cid: int, methods: list[str]) -> None:
@@ -76,14 +84,18 @@ def test_client_against_a_real_server(tmp_path, capsys):
             assert c.stats(camp.id).methods[0].method == "openloop"  # type: ignore[attr-defined]
 
 
-def test_local_client_runs_the_same_calls_in_process(tmp_path, capsys):
+def test_local_client_runs_the_same_calls_in_process(tmp_path, capsys, make_client):
     with LocalClient(data_dir=tmp_path / "data", workers=1) as c:
         camp = c.submit(fast_body(cases=2, seed=2))
         assert (camp.status, camp.n_cases, camp.cases_ready) == ("queued", 2, 0)
         done = c.wait(camp.id)
         assert done.status == "done" and done.cases_ready == 2
         assert "openloop: 2/2 finished (2 done, 0 failed)" in capsys.readouterr().err
-        _check_results(c.results(camp.id), 2, ["openloop"])
+        df = c.results(camp.id)
+        _check_results(df, 2, ["openloop"])
+        api = make_client().get(f"/api/v1/campaigns/{camp.id}/export?format=parquet")
+        metadata = pq.read_schema(io.BytesIO(api.content)).metadata
+        assert df.attrs == {k.decode(): v.decode() for k, v in metadata.items()}  # the API's
         _check_verdicts(c, camp.id, ["openloop"])
         path = c.download_mcap(camp.id, 0, "openloop", tmp_path / "k0.mcap")
         with path.open("rb") as f:
@@ -92,3 +104,19 @@ def test_local_client_runs_the_same_calls_in_process(tmp_path, capsys):
         assert [x.id for x in c.list()] == [camp.id]
         assert c.extend(camp.id, 1).n_cases == 3
         assert c.wait(camp.id, progress=False).cases_ready == 3
+
+
+def test_both_clients_list_the_shipped_vehicles(tmp_path):
+    with (
+        AscentServer(tmp_path) as srv,
+        Client(srv.url) as remote,
+        LocalClient(data_dir=tmp_path / "local") as local,
+    ):
+        answer = httpx.get(srv.url + "/api/v1/vehicles").raise_for_status().json()
+        vehicles = remote.vehicles()
+        assert all(isinstance(v, Vehicle) for v in vehicles)
+        assert [v.model_dump() for v in vehicles] == answer
+        assert [v.model_dump() for v in local.vehicles()] == answer
+    names = {v.name: v for v in vehicles}
+    assert {"thesis-tsto", "centaur-gto", "simple-vacuum"} <= set(names)
+    assert "pc" in names["thesis-tsto"].methods and "pc" not in names["centaur-gto"].methods
