@@ -1,0 +1,227 @@
+"""The server's cost of one poll of a campaign's status, cases and stats, with no other load.
+
+    python -m bench.bench_request_cost [--cases 200] [--requests 300] [--store DIR]
+        [--profile N]
+
+Flies a campaign of `--cases` cases by pc and openloop (bench_latency's explicit open-loop
+table) with `ascent campaign run` into a store (with `--store DIR`, once: a later run reuses
+DIR), then starts a real `ascent serve` with no worker on a copy of it and sends `--requests`
+sequential requests to each route from one keep-alive client:
+
+* `GET /api/v1/campaigns/{id}` (status),
+* `GET /api/v1/campaigns/{id}/cases?limit=100` (cases),
+* `GET /api/v1/campaigns/{id}/stats` (stats: the cached table, as between two finishes),
+
+and prints per route the server's CPU time per request [ms] (user + system of the server's
+processes over the route's requests: what bounds the requests/s of closed-loop pollers on
+busy cores, and what load on the machine does not change much) and the median and p90 of a
+request's round trip [ms] (one client, no worker: the server's cost plus the loopback's and
+the client's, the more so on a loaded machine). The requests go in `--rounds` rounds of
+`--requests / --rounds` per route, the routes taking turns. It also prints the
+uncached statistics' cost (worker.analysis.stats.method_stats, what the first stats poll
+after a run finishes pays) and the load average before and after. With `--profile N`, it then
+runs the app in-process (Starlette's test client) under cProfile, N requests per route, and
+prints each route's top functions by cumulative time.
+"""
+
+import argparse
+import cProfile
+import json
+import os
+import pstats
+import shutil
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+import psutil
+
+from sim_core.models import constants as C
+
+REPO = Path(__file__).resolve().parents[1]
+FAST_SETTINGS = {
+    "alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),
+    "meco_velocity_fps": C.MECO_VELOCITY_NOMINAL_FPS,
+}
+
+
+def _env() -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("ASCENT_API_TOKEN")}
+    env["PYTHONPATH"] = str(REPO)
+    return env
+
+
+def _fly(store: Path, cases: int) -> None:
+    """A campaign of `cases` cases x (pc, openloop) flown into `store`/data."""
+    body = {"cases": cases, "seed": 1, "methods": ["pc", "openloop"], "settings": FAST_SETTINGS}
+    store.mkdir(parents=True, exist_ok=True)
+    definition = store / "campaign.json"
+    definition.write_text(json.dumps(body))
+    cmd = [sys.executable, "-m", "service.cli", "campaign", "run", "--definition"]
+    cmd += [str(definition), "--data-dir", str(store / "data")]
+    print(f"bench_request_cost: flying {cases} cases x 2 methods into {store}", file=sys.stderr)
+    with open(store / "run.log", "wb") as log:
+        subprocess.run(cmd, env=_env(), stdout=log, stderr=log, check=True)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _serve(data: Path, port: int) -> subprocess.Popen[bytes]:
+    cmd = [sys.executable, "-m", "service.cli", "serve", "--port", str(port)]
+    cmd += ["--data-dir", str(data), "--log-level", "warning"]
+    log = open(data.parent / "serve.log", "wb")  # noqa: SIM115 - closed with the process
+    return subprocess.Popen(cmd, env=_env(), stdout=log, stderr=log, start_new_session=True)
+
+
+def _up(base: str, timeout_s: float = 120.0) -> None:
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        try:
+            if httpx.get(base + "/healthz").status_code == 200:
+                return
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.3)
+    raise SystemExit(f"bench_request_cost: server not up within {timeout_s:g} s")
+
+
+def _paths(campaign_id: int) -> dict[str, str]:
+    camp = f"/api/v1/campaigns/{campaign_id}"
+    return {"status": camp, "cases": f"{camp}/cases?limit=100", "stats": f"{camp}/stats"}
+
+
+def _cpu_s(server: psutil.Process) -> float:
+    """User + system CPU time of the server and its children so far [s]."""
+    procs = [server, *server.children(recursive=True)]
+    return sum(t.user + t.system for t in (p.cpu_times() for p in procs))
+
+
+def _time(
+    http: httpx.Client, server: psutil.Process, paths: dict[str, str], requests: int, rounds: int
+) -> tuple[dict[str, list[float]], dict[str, float]]:
+    """({route: round trips [s]}, {route: server CPU time per request [s]}), in `rounds`
+    rounds of the routes in turn (a change of the machine's load hits them alike)."""
+    trips: dict[str, list[float]] = {name: [] for name in paths}
+    cpu: dict[str, float] = dict.fromkeys(paths, 0.0)
+    for path in paths.values():  # warm: connections, caches
+        for _ in range(5):
+            http.get(path).raise_for_status()
+    per_round = max(1, requests // rounds)
+    for _ in range(rounds):
+        for name, path in paths.items():
+            c0 = _cpu_s(server)
+            for _ in range(per_round):
+                t0 = time.perf_counter()
+                r = http.get(path)
+                trips[name].append(time.perf_counter() - t0)
+                r.raise_for_status()
+            cpu[name] += _cpu_s(server) - c0
+    return trips, {name: c / len(trips[name]) for name, c in cpu.items()}
+
+
+def _uncached_stats_s(data: Path, campaign_id: int, repeats: int = 20) -> float:
+    """The median time of worker.analysis.stats.method_stats on the campaign [s]."""
+    from worker.analysis.stats import method_stats
+    from worker.store.db import make_engine
+
+    eng = make_engine(f"sqlite:///{data / 'ascent.db'}", for_reads=True)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        method_stats(eng, campaign_id)
+        times.append(time.perf_counter() - t0)
+    eng.dispose()
+    return statistics.median(times)
+
+
+def _profile(data: Path, paths: dict[str, str], requests: int) -> None:
+    """Each route's `requests` requests in-process under cProfile: the top functions."""
+    from fastapi.testclient import TestClient
+
+    from service.api.app import create_app
+    from worker.settings import Settings
+
+    with TestClient(create_app(Settings(data_dir=data))) as client:
+        for name, path in paths.items():
+            for _ in range(5):
+                client.get(path).raise_for_status()
+            prof = cProfile.Profile()
+            t0 = time.perf_counter()
+            prof.enable()
+            for _ in range(requests):
+                client.get(path)
+            prof.disable()
+            per_ms = 1000 * (time.perf_counter() - t0) / requests
+            print(f"\n## {name}: {per_ms:.2f} ms a request in-process, profiled")
+            pstats.Stats(prof, stream=sys.stdout).sort_stats("cumulative").print_stats(30)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cases", type=int, default=200)
+    ap.add_argument("--requests", type=int, default=300, help="per route")
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--store", type=Path, help="the flown store, kept and reused")
+    ap.add_argument("--profile", type=int, default=0, metavar="N", help="in-process requests")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="ascent-bench-request-cost-") as d:
+        tmp = Path(d)
+        store = args.store or tmp / "store"
+        if not (store / "data" / "ascent.db").is_file():
+            _fly(store, args.cases)
+        data = tmp / "serve" / "data"
+        data.mkdir(parents=True)
+        shutil.copy(store / "data" / "ascent.db", data / "ascent.db")
+        port = _free_port()
+        base = f"http://127.0.0.1:{port}"
+        proc = _serve(data, port)
+        try:
+            _up(base)
+            with httpx.Client(base_url=base, timeout=60.0) as http:
+                items = http.get("/api/v1/campaigns", params={"limit": 1}).json()["items"]
+                cid = int(items[0]["id"])
+                paths = _paths(cid)
+                load_before = os.getloadavg()
+                trips, cpu_s = _time(
+                    http, psutil.Process(proc.pid), paths, args.requests, args.rounds
+                )
+                load_after = os.getloadavg()
+        finally:
+            os.killpg(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+        print(f"{args.cases} cases x 2 methods, every run done")
+        print("| route | requests | server CPU per request | round trip median | p90 |")
+        print("|---|---|---|---|---|")
+        for name, lat in trips.items():
+            ms = 1000 * np.array(lat)
+            print(
+                f"| {name} | {len(ms)} | {1000 * cpu_s[name]:.2f} ms | {np.median(ms):.2f} ms "
+                f"| {np.percentile(ms, 90):.2f} ms |"
+            )
+        print(f"stats uncached (method_stats): {1000 * _uncached_stats_s(data, cid):.2f} ms")
+        print(
+            "load average (1, 5, 15 min): before "
+            + ", ".join(f"{x:.2f}" for x in load_before)
+            + "; after "
+            + ", ".join(f"{x:.2f}" for x in load_after)
+        )
+        if args.profile:
+            _profile(data, paths, args.profile)
+
+
+if __name__ == "__main__":
+    main()
