@@ -1,4 +1,8 @@
-"""What routes share: the app's engine and settings, bounded id parameters, UTC times."""
+"""What routes share: the app's engine and settings, bounded id parameters, UTC times.
+
+The engine and settings dependencies are coroutines: they only read `app.state`, and a plain
+function would cost every request a hop to the threadpool and back for each of them.
+"""
 
 from datetime import UTC, datetime
 from typing import Annotated, Any
@@ -19,7 +23,7 @@ MethodName = Annotated[str, Path(max_length=64, description="method name, e.g. o
 READ_METHODS = frozenset({"GET", "HEAD"})
 
 
-def _engine(request: Request) -> Engine:
+async def _engine(request: Request) -> Engine:
     """The app's engine; for GET and HEAD its read engine (SQLite: DEFERRED transactions,
     worker.store.db.make_engine), so that polls do not queue for the write lock."""
     if request.method in READ_METHODS:
@@ -29,7 +33,7 @@ def _engine(request: Request) -> Engine:
     return engine
 
 
-def _settings(request: Request) -> Settings:
+async def _settings(request: Request) -> Settings:
     settings: Settings = request.app.state.settings
     return settings
 

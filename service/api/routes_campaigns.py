@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Annotated, Any, cast
 
 from fastapi import APIRouter, Depends, Header, HTTPException, Query, Request, Response
+from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 from sqlalchemy.engine import Engine
@@ -262,13 +263,16 @@ def list_campaigns(
 
 def campaign_view(eng: Engine, campaign_id: int) -> CampaignOut:
     """The full view of a stored campaign, or a 404 naming it."""
-    return campaign_out(listing.with_runs(eng, [deps.campaign_or_404(eng, campaign_id)])[0])
+    listed = listing.campaign_with_runs(eng, campaign_id)
+    if listed is None:
+        raise HTTPException(404, f"no campaign {campaign_id}")
+    return campaign_out(listed)
 
 
 @router.get("/campaigns/{campaign_id}", response_model=CampaignOut, responses=NOT_FOUND)
-def get_campaign(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> CampaignOut:
+async def get_campaign(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> CampaignOut:
     """Status, runs per method and status, progress and ETA, wall times."""
-    return campaign_view(eng, campaign_id)
+    return await run_in_threadpool(campaign_view, eng, campaign_id)
 
 
 @router.post(
@@ -286,11 +290,22 @@ def cancel_campaign(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> Campai
     return campaign_view(eng, campaign_id)
 
 
+def stats_view(eng: Engine, campaign_id: int) -> dict[str, Any]:
+    """The body of `campaign_stats`, computed once per state of the campaign's runs
+    (service.api.analysis_cache): a poll between two finishes is one query. A campaign that
+    does not exist has nothing cached: its computation is the 404."""
+    return cached(eng, campaign_id, "stats", lambda: _stats_body(eng, campaign_id))
+
+
+def _stats_body(eng: Engine, campaign_id: int) -> dict[str, Any]:
+    row = deps.campaign_or_404(eng, campaign_id)
+    thesis = definitions.thesis_figures(definitions.stored(row.definition)[1])
+    stats = method_stats(eng, campaign_id)
+    return {"methods": [finite(s.as_dict()) for s in stats], "thesis": thesis}
+
+
 @router.get("/campaigns/{campaign_id}/stats", response_model=StatsOut, responses=NOT_FOUND)
-def campaign_stats(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> Any:
+async def campaign_stats(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> Any:
     """The per-method table (worker.analysis.stats), next to the thesis' figures (for a
     campaign on the thesis definition)."""
-    row = deps.campaign_or_404(eng, campaign_id)
-    stats = cached(eng, campaign_id, "stats", lambda: method_stats(eng, campaign_id))
-    thesis = definitions.thesis_figures(definitions.stored(row.definition)[1])
-    return {"methods": [finite(s.as_dict()) for s in stats], "thesis": thesis}
+    return await run_in_threadpool(stats_view, eng, campaign_id)

@@ -1,11 +1,14 @@
 """Case and run routes: the cases of a campaign with their draws and runs, one run's result,
 and its MCAP trajectory log (a file path rebuilt from the stored ids, never from the request)."""
 
+import threading
+from collections import OrderedDict
 from pathlib import Path
 from typing import Annotated, Any
 
 import sqlalchemy as sa
 from fastapi import APIRouter, HTTPException, Query
+from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse
 from sqlalchemy.engine import Engine
@@ -16,7 +19,7 @@ from service.api.schemas import CasePage, RunOut, RunStatusName
 from service.json_safe import finite
 from sim_core.uncertainty.parameters import REACHABLE
 from worker.execution.methods import METHODS, known_methods
-from worker.store.db import DRAW_COLUMNS, SUMMARY_COLUMNS, CaseRow, Run
+from worker.store.db import DRAW_COLUMNS, SUMMARY_COLUMNS, Campaign, CaseRow, Run
 from worker.store.files import mcap_relpath
 from worker.store.states import RunStatus
 
@@ -50,7 +53,7 @@ def _method_filter(method: str | None) -> str | None:
 
 
 @router.get("/campaigns/{campaign_id}/cases", response_model=CasePage, responses=NOT_FOUND)
-def list_cases(
+async def list_cases(
     campaign_id: deps.CampaignId,
     eng: deps.EngineDep,
     method: Annotated[str | None, Query(max_length=64)] = None,
@@ -61,29 +64,40 @@ def list_cases(
     """Cases in index order with their draws (the typed columns, then every dispersed path;
     units in names) and their runs; with `method`
     and/or `status`, only the cases with such a run, and only those runs."""
-    deps.campaign_or_404(eng, campaign_id)
+    _method_filter(method)
+    return await run_in_threadpool(_case_page, eng, campaign_id, method, status, limit, offset)
+
+
+def _case_page(
+    eng: Engine, campaign_id: int, method: str | None, status: str | None, limit: int, offset: int
+) -> dict[str, Any]:
+    """The page of `list_cases`, in one read transaction (its non-finite floats are written as
+    null by the response model's serializer: pydantic's `ser_json_inf_nan`)."""
     where = [Run.campaign_id == campaign_id]
-    if _method_filter(method):
+    if method:
         where.append(Run.method == method)
     if status:
         where.append(Run.status == status)
     with eng.begin() as conn:
+        created = conn.execute(
+            sa.select(Campaign.created_at).where(Campaign.id == campaign_id)
+        ).scalar_one_or_none()
+        if created is None:
+            raise HTTPException(404, f"no campaign {campaign_id}")
         indices = sa.select(Run.case_index).where(*where).distinct()
         total = conn.execute(sa.select(sa.func.count()).select_from(indices.subquery()))
         n = int(total.scalar_one())
-        page = [
+        page = tuple(
             i
             for (i,) in conn.execute(
                 indices.order_by(Run.case_index).limit(limit).offset(offset)
             ).all()
-        ]
-        cases = conn.execute(
-            sa.select(
-                CaseRow.case_index, CaseRow.draws, *(getattr(CaseRow, c) for c in DRAW_COLUMNS)
-            )
-            .where(CaseRow.campaign_id == campaign_id, CaseRow.case_index.in_(page))
-            .order_by(CaseRow.case_index)
-        ).all()
+        )
+        key = (str(eng.url), campaign_id, created, page)
+        draws = _draws.get(key)
+        if draws is None:
+            draws = _case_draws(conn, campaign_id, page)
+            _draws.put(key, draws)
         runs = conn.execute(
             sa.select(Run.case_index, Run.method, *(getattr(Run, c) for c in BRIEF)).where(
                 *where, Run.case_index.in_(page)
@@ -91,16 +105,53 @@ def list_cases(
         ).all()
     by_case: dict[int, dict[str, Any]] = {i: {} for i in page}
     for r in runs:
-        by_case[r.case_index][r.method] = {c: getattr(r, c) for c in BRIEF}
-    items = [
-        {
-            "case_index": c.case_index,
-            "draws": {k: getattr(c, k) for k in DRAW_COLUMNS} | _paths(c.draws),
-            "runs": by_case[c.case_index],
-        }
-        for c in cases
-    ]
-    return finite({"items": items, "total": n, "limit": limit, "offset": offset})
+        by_case[r.case_index][r.method] = dict(zip(BRIEF, r[2:], strict=True))
+    return {
+        "items": [{"case_index": i, "draws": d, "runs": by_case[i]} for i, d in draws],
+        "total": n,
+        "limit": limit,
+        "offset": offset,
+    }
+
+
+def _case_draws(
+    conn: sa.Connection, campaign_id: int, page: tuple[int, ...]
+) -> list[tuple[int, dict[str, float | None]]]:
+    """[(case index, its draws: the typed columns, then every dispersed path)] of the cases
+    `page`, in index order."""
+    rows = conn.execute(
+        sa.select(CaseRow.case_index, CaseRow.draws, *(getattr(CaseRow, c) for c in DRAW_COLUMNS))
+        .where(CaseRow.campaign_id == campaign_id, CaseRow.case_index.in_(page))
+        .order_by(CaseRow.case_index)
+    ).all()
+    return [(c[0], dict(zip(DRAW_COLUMNS, c[2:], strict=True)) | _paths(c[1])) for c in rows]
+
+
+class _DrawsCache:
+    """Pages of case draws, the latest `entries`: a case's draws never change once sampled
+    (worker.execution.prepare inserts them, nothing updates them), so a poll of the same page
+    reads only its runs. Keyed on the database, the campaign and its creation time (another
+    database at the same URL is another key) and the page's case indices."""
+
+    def __init__(self, entries: int) -> None:
+        self.entries = entries
+        self._pages: OrderedDict[Any, list[tuple[int, dict[str, float | None]]]] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key: Any) -> list[tuple[int, dict[str, float | None]]] | None:
+        with self._lock:
+            if key in self._pages:
+                self._pages.move_to_end(key)
+            return self._pages.get(key)
+
+    def put(self, key: Any, draws: list[tuple[int, dict[str, float | None]]]) -> None:
+        with self._lock:
+            self._pages[key] = draws
+            while len(self._pages) > self.entries:
+                self._pages.popitem(last=False)
+
+
+_draws = _DrawsCache(64)
 
 
 def _paths(draws: dict[str, float | None] | None) -> dict[str, float | None]:

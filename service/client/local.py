@@ -85,7 +85,7 @@ class LocalClient(Calls):
         return self.get(created.id)
 
     def get(self, campaign_id: int) -> Campaign:
-        return _answer(lambda: routes_campaigns.get_campaign(campaign_id, self.engine))
+        return _answer(lambda: routes_campaigns.campaign_view(self.engine, campaign_id))
 
     def list(self, status: str | None = None) -> list[Campaign]:
         page = _answer(lambda: routes_campaigns.list_campaigns(self.engine, status, 2**31 - 1, 0))
@@ -124,7 +124,7 @@ class LocalClient(Calls):
         return pa.Table.from_pylist(rows, schema=schema).to_pandas()
 
     def stats(self, campaign_id: int) -> Stats:
-        out = _answer(lambda: routes_campaigns.campaign_stats(campaign_id, self.engine))
+        out = _answer(lambda: routes_campaigns.stats_view(self.engine, campaign_id))
         return Stats.model_validate(out)
 
     def verdicts(self, campaign_id: int) -> Verdicts:

@@ -80,6 +80,7 @@ class Registry:
     def __init__(self, parameters: Iterable[Parameter]) -> None:
         self.parameters = tuple(parameters)
         self._by_name: dict[str, Parameter] = {}
+        self._stored_names: dict[str, str | None] = {}  # stored_name's answers
         for p in self.parameters:
             for name in (p.path, *p.aliases):
                 if name in self._by_name:
@@ -117,11 +118,14 @@ class Registry:
     def stored_name(self, key: str) -> str | None:
         """The canonical path of a stored draw's key (a path, an element, or a Case field name
         as the seven-variable form stored it); None for a key that names no parameter (the
-        atmosphere summaries)."""
-        try:
-            return self.canonical(key)
-        except ValueError:
-            return None
+        atmosphere summaries). Remembered per key (the registry never changes, and every
+        case of a campaign stores the same keys: a page of cases asks for each key again)."""
+        if key not in self._stored_names:
+            try:
+                self._stored_names[key] = self.canonical(key)
+            except ValueError:
+                self._stored_names[key] = None
+        return self._stored_names[key]
 
     def expand(self, path: str, common: bool) -> list[tuple[str, int | None]]:
         """The draw names of one dispersion with their element index: one per element of a

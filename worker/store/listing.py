@@ -3,9 +3,10 @@
 `list_campaigns(engine, status, limit, offset, newest_first)` gives a page of campaigns (all
 of them without `limit`), `campaign_row(engine, id)` one campaign's row, and
 `with_runs(engine, rows)` campaign rows with their runs per method and status, the wall times
-of the done ones, the first start and the last finish. A listing costs one query for the
-campaigns and one for all of their runs (grouped by campaign, method and status), however
-many campaigns it holds.
+of the done ones, the first start and the last finish; `campaign_with_runs(engine, id)` one
+campaign so (the status poll: both queries in one read transaction). A listing costs one
+query for the campaigns and one for all of their runs (grouped by campaign, method and
+status), however many campaigns it holds.
 """
 
 from collections.abc import Sequence
@@ -41,28 +42,37 @@ def campaign_row(engine: Engine, campaign_id: int) -> Any:
         return conn.execute(sa.select(Campaign).where(Campaign.id == campaign_id)).first()
 
 
+def campaign_with_runs(engine: Engine, campaign_id: int) -> ListedCampaign | None:
+    """One campaign with its runs, None if there is none (two queries, one transaction)."""
+    with engine.begin() as conn:
+        row = conn.execute(sa.select(Campaign).where(Campaign.id == campaign_id)).first()
+        if row is None:
+            return None
+        groups = conn.execute(_GROUPS.where(Run.campaign_id == campaign_id)).all()
+    return _listed(row, list(groups))
+
+
 def with_runs(engine: Engine, rows: Sequence[Any]) -> list[ListedCampaign]:
     """Campaign `rows` with their runs (one query)."""
     return _with_runs(engine, rows, [r.id for r in rows])
 
 
+_GROUPS = sa.select(
+    Run.campaign_id,
+    Run.method,
+    Run.status,
+    sa.func.count(),
+    sa.func.avg(Run.wall_time_s),
+    sa.func.sum(Run.wall_time_s),
+    sa.func.min(Run.started_at),
+    sa.func.max(Run.finished_at),
+).group_by(Run.campaign_id, Run.method, Run.status)
+
+
 def _with_runs(engine: Engine, rows: Sequence[Any], ids: Any) -> list[ListedCampaign]:
     """`rows` with the runs of the campaigns `ids` (a list, or a select of campaign ids)."""
     with engine.begin() as conn:
-        groups = conn.execute(
-            sa.select(
-                Run.campaign_id,
-                Run.method,
-                Run.status,
-                sa.func.count(),
-                sa.func.avg(Run.wall_time_s),
-                sa.func.sum(Run.wall_time_s),
-                sa.func.min(Run.started_at),
-                sa.func.max(Run.finished_at),
-            )
-            .where(Run.campaign_id.in_(ids))
-            .group_by(Run.campaign_id, Run.method, Run.status)
-        ).all()
+        groups = conn.execute(_GROUPS.where(Run.campaign_id.in_(ids))).all()
     by_campaign: dict[int, list[Any]] = {}
     for g in groups:
         by_campaign.setdefault(g[0], []).append(g)

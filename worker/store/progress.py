@@ -43,12 +43,15 @@ def finished_runs(engine: Engine, campaign_id: int) -> tuple[int, datetime | Non
 
 def runs_version(engine: Engine, campaign_id: int) -> str:
     """'<cases>-<finished runs>-<latest finish>': changes when a run finishes or cases are
-    added (the key of the caches of a campaign's analyses and plots)."""
+    added (the key of the caches of a campaign's analyses and plots; 'None-0-none' for a
+    campaign that does not exist). One query."""
+    n_cases = sa.select(Campaign.n_cases).where(Campaign.id == campaign_id).scalar_subquery()
     with engine.connect() as conn:
-        cases = conn.execute(
-            sa.select(Campaign.n_cases).where(Campaign.id == campaign_id)
-        ).scalar_one_or_none()
-    n, last = finished_runs(engine, campaign_id)
+        cases, n, last = conn.execute(
+            sa.select(n_cases, sa.func.count(), sa.func.max(Run.finished_at)).where(
+                Run.campaign_id == campaign_id, Run.status.in_(sorted(FINISHED_STATUSES))
+            )
+        ).one()
     return f"{cases}-{n}-{last.isoformat() if last else 'none'}"
 
 
