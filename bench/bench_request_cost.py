@@ -1,7 +1,7 @@
 """The server's cost of one poll of a campaign's status, cases and stats, with no other load.
 
-    python -m bench.bench_request_cost [--cases 200] [--requests 300] [--store DIR]
-        [--profile N]
+    python -m bench.bench_request_cost [--cases 200] [--requests 300] [--rounds 5]
+        [--store DIR] [--profile S]
 
 Flies a campaign of `--cases` cases by pc and openloop (bench_latency's explicit open-loop
 table) with `ascent campaign run` into a store (with `--store DIR`, once: a later run reuses
@@ -19,16 +19,16 @@ request's round trip [ms] (one client, no worker: the server's cost plus the loo
 the client's, the more so on a loaded machine). The requests go in `--rounds` rounds of
 `--requests / --rounds` per route, the routes taking turns. It also prints the
 uncached statistics' cost (worker.analysis.stats.method_stats, what the first stats poll
-after a run finishes pays) and the load average before and after. With `--profile N`, it then
-runs the app in-process (Starlette's test client) under cProfile, N requests per route, and
-prints each route's top functions by cumulative time.
+after a run finishes pays) and the load average before and after. With `--profile S`, it then
+polls each route for S seconds while py-spy (if installed) samples the server, and prints the
+functions with the largest shares of its busy samples (threads waiting for work left out; a
+thread in SQLite or in a socket write counts).
 """
 
 import argparse
-import cProfile
 import json
 import os
-import pstats
+import re
 import shutil
 import signal
 import socket
@@ -37,7 +37,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import httpx
 import numpy as np
@@ -46,6 +48,9 @@ import psutil
 from sim_core.models import constants as C
 
 REPO = Path(__file__).resolve().parents[1]
+SITE = str(Path(httpx.__file__).parents[1]) + "/"  # shortened away in the profile's lines
+IDLE = ("Condition.wait", "Runner.run", "EpollSelector.select", "select ")
+PROFILE_LINES = 45
 FAST_SETTINGS = {
     "alpha_table_deg": list(C.ALPHA_TABLE_NOMINAL_DEG),
     "meco_velocity_fps": C.MECO_VELOCITY_NOMINAL_FPS,
@@ -145,26 +150,41 @@ def _uncached_stats_s(data: Path, campaign_id: int, repeats: int = 20) -> float:
     return statistics.median(times)
 
 
-def _profile(data: Path, paths: dict[str, str], requests: int) -> None:
-    """Each route's `requests` requests in-process under cProfile: the top functions."""
-    from fastapi.testclient import TestClient
+def _busy_stacks(raw: str) -> Counter[tuple[str, ...]]:
+    """py-spy's raw (collapsed) stacks, line numbers dropped, without the idle ones (a
+    threadpool thread waiting for work, the event loop in its select)."""
+    stacks: Counter[tuple[str, ...]] = Counter()
+    for line in raw.splitlines():
+        stack, _, n = line.rpartition(" ")
+        frames = tuple(re.sub(r":\d+\)$", ")", f) for f in stack.split(";"))
+        if not frames[-1].startswith(IDLE):
+            stacks[frames] += int(n)
+    return stacks
 
-    from service.api.app import create_app
-    from worker.settings import Settings
 
-    with TestClient(create_app(Settings(data_dir=data))) as client:
-        for name, path in paths.items():
-            for _ in range(5):
-                client.get(path).raise_for_status()
-            prof = cProfile.Profile()
-            t0 = time.perf_counter()
-            prof.enable()
-            for _ in range(requests):
-                client.get(path)
-            prof.disable()
-            per_ms = 1000 * (time.perf_counter() - t0) / requests
-            print(f"\n## {name}: {per_ms:.2f} ms a request in-process, profiled")
-            pstats.Stats(prof, stream=sys.stdout).sort_stats("cumulative").print_stats(30)
+def _profile(base: str, server: psutil.Process, paths: dict[str, str], seconds: float) -> None:
+    """Each route polled for `seconds` while py-spy samples the server: the functions with
+    the largest shares of its busy samples (inclusive)."""
+    spy = shutil.which("py-spy") or str(Path(sys.executable).with_name("py-spy"))
+    if not Path(spy).is_file():
+        raise SystemExit("bench_request_cost: --profile needs py-spy (pip install py-spy)")
+    for name, path in paths.items():
+        out = Path(tempfile.mkdtemp()) / "stacks.txt"
+        cmd = [spy, "record", "--idle", "-r", "200", "-d", str(int(seconds)), "-f", "raw"]
+        cmd += ["-o", str(out)]
+        sampler = subprocess.Popen([*cmd, "-p", str(server.pid)], stdout=subprocess.DEVNULL)
+        with httpx.Client(base_url=base, timeout=60.0) as http:
+            while sampler.poll() is None:
+                http.get(path).raise_for_status()
+        stacks = _busy_stacks(out.read_text())
+        total = sum(stacks.values())
+        inclusive: Counter[str] = Counter()
+        for frames, n in stacks.items():
+            for f in set(frames):
+                inclusive[f] += n
+        print(f"\n## {name}: {total} busy samples; inclusive share")
+        for f, n in inclusive.most_common(PROFILE_LINES):
+            print(f"{100 * n / total:5.1f}% {f.replace(SITE, '')[:150]}")
 
 
 def main() -> None:
@@ -173,7 +193,9 @@ def main() -> None:
     ap.add_argument("--requests", type=int, default=300, help="per route")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--store", type=Path, help="the flown store, kept and reused")
-    ap.add_argument("--profile", type=int, default=0, metavar="N", help="in-process requests")
+    ap.add_argument(
+        "--profile", type=float, default=0.0, metavar="S", help="py-spy each route for S seconds"
+    )
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="ascent-bench-request-cost-") as d:
         tmp = Path(d)
@@ -188,39 +210,48 @@ def main() -> None:
         proc = _serve(data, port)
         try:
             _up(base)
+            server = psutil.Process(proc.pid)
             with httpx.Client(base_url=base, timeout=60.0) as http:
-                items = http.get("/api/v1/campaigns", params={"limit": 1}).json()["items"]
-                cid = int(items[0]["id"])
-                paths = _paths(cid)
+                camp = http.get("/api/v1/campaigns", params={"limit": 1}).json()["items"][0]
+                paths = _paths(int(camp["id"]))
                 load_before = os.getloadavg()
-                trips, cpu_s = _time(
-                    http, psutil.Process(proc.pid), paths, args.requests, args.rounds
-                )
+                trips, cpu_s = _time(http, server, paths, args.requests, args.rounds)
                 load_after = os.getloadavg()
+            _report(camp, trips, cpu_s, data, (load_before, load_after))
+            if args.profile:
+                _profile(base, server, paths, args.profile)
         finally:
             os.killpg(proc.pid, signal.SIGINT)
             try:
                 proc.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
-        print(f"{args.cases} cases x 2 methods, every run done")
-        print("| route | requests | server CPU per request | round trip median | p90 |")
-        print("|---|---|---|---|---|")
-        for name, lat in trips.items():
-            ms = 1000 * np.array(lat)
-            print(
-                f"| {name} | {len(ms)} | {1000 * cpu_s[name]:.2f} ms | {np.median(ms):.2f} ms "
-                f"| {np.percentile(ms, 90):.2f} ms |"
-            )
-        print(f"stats uncached (method_stats): {1000 * _uncached_stats_s(data, cid):.2f} ms")
+
+
+def _report(
+    camp: dict[str, Any],
+    trips: dict[str, list[float]],
+    cpu_s: dict[str, float],
+    data: Path,
+    loads: tuple[tuple[float, ...], ...],
+) -> None:
+    progress = camp["progress"]
+    print(
+        f"campaign {camp['id']}: {camp['n_cases']} cases x {len(camp['methods'])} methods, "
+        f"{progress['runs_finished']} of {progress['runs_total']} runs finished"
+    )
+    print("| route | requests | server CPU per request | round trip median | p90 |")
+    print("|---|---|---|---|---|")
+    for name, lat in trips.items():
+        ms = 1000 * np.array(lat)
         print(
-            "load average (1, 5, 15 min): before "
-            + ", ".join(f"{x:.2f}" for x in load_before)
-            + "; after "
-            + ", ".join(f"{x:.2f}" for x in load_after)
+            f"| {name} | {len(ms)} | {1000 * cpu_s[name]:.2f} ms | {np.median(ms):.2f} ms "
+            f"| {np.percentile(ms, 90):.2f} ms |"
         )
-        if args.profile:
-            _profile(data, paths, args.profile)
+    uncached_ms = 1000 * _uncached_stats_s(data, int(camp["id"]))
+    print(f"stats uncached (method_stats): {uncached_ms:.2f} ms")
+    before, after = (", ".join(f"{x:.2f}" for x in load) for load in loads)
+    print(f"load average (1, 5, 15 min): before {before}; after {after}")
 
 
 if __name__ == "__main__":
