@@ -2,11 +2,22 @@
 
 The engine and settings dependencies are coroutines: they only read `app.state`, and a plain
 function would cost every request a hop to the threadpool and back for each of them.
+
+The polled routes (a campaign's status, cases and stats) are coroutines that hand their
+database work to `read_in_thread`: one hop per request, and at most READ_THREADS of them at
+once, in the order they came. One API process runs one thread of Python at a time (the GIL),
+so more threads add no throughput, only contention for it: with 32 closed-loop pollers on
+the default 40 threads, some polls waited several times the median, with 4 they all wait
+about the same.
 """
 
+from collections.abc import Callable
 from datetime import UTC, datetime
-from typing import Annotated, Any
+from functools import partial
+from typing import Annotated, Any, TypeVar
 
+import anyio
+from anyio.lowlevel import RunVar
 from fastapi import Depends, HTTPException, Path, Request
 from sqlalchemy.engine import Engine
 
@@ -21,6 +32,19 @@ MethodName = Annotated[str, Path(max_length=64, description="method name, e.g. o
 
 
 READ_METHODS = frozenset({"GET", "HEAD"})
+READ_THREADS = 4  # threads running the polled routes' database work at once
+T = TypeVar("T")
+_reads: RunVar[anyio.CapacityLimiter] = RunVar("ascent_read_threads")  # one per event loop
+
+
+async def read_in_thread(fn: Callable[..., T], *args: Any) -> T:
+    """`fn(*args)` in a thread, at most READ_THREADS at once (first come, first served)."""
+    try:
+        limiter = _reads.get()
+    except LookupError:
+        limiter = anyio.CapacityLimiter(READ_THREADS)
+        _reads.set(limiter)
+    return await anyio.to_thread.run_sync(partial(fn, *args), limiter=limiter)
 
 
 async def _engine(request: Request) -> Engine:

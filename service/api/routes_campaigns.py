@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Annotated, Any, cast
 
 from fastapi import APIRouter, Depends, Header, HTTPException, Query, Request, Response
-from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 from sqlalchemy.engine import Engine
@@ -272,7 +271,7 @@ def campaign_view(eng: Engine, campaign_id: int) -> CampaignOut:
 @router.get("/campaigns/{campaign_id}", response_model=CampaignOut, responses=NOT_FOUND)
 async def get_campaign(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> CampaignOut:
     """Status, runs per method and status, progress and ETA, wall times."""
-    return await run_in_threadpool(campaign_view, eng, campaign_id)
+    return await deps.read_in_thread(campaign_view, eng, campaign_id)
 
 
 @router.post(
@@ -308,4 +307,4 @@ def _stats_body(eng: Engine, campaign_id: int) -> dict[str, Any]:
 async def campaign_stats(campaign_id: deps.CampaignId, eng: deps.EngineDep) -> Any:
     """The per-method table (worker.analysis.stats), next to the thesis' figures (for a
     campaign on the thesis definition)."""
-    return await run_in_threadpool(stats_view, eng, campaign_id)
+    return await deps.read_in_thread(stats_view, eng, campaign_id)

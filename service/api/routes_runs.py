@@ -8,7 +8,6 @@ from typing import Annotated, Any
 
 import sqlalchemy as sa
 from fastapi import APIRouter, HTTPException, Query
-from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse
 from sqlalchemy.engine import Engine
@@ -65,7 +64,7 @@ async def list_cases(
     units in names) and their runs; with `method`
     and/or `status`, only the cases with such a run, and only those runs."""
     _method_filter(method)
-    return await run_in_threadpool(_case_page, eng, campaign_id, method, status, limit, offset)
+    return await deps.read_in_thread(_case_page, eng, campaign_id, method, status, limit, offset)
 
 
 def _case_page(
