@@ -17,9 +17,11 @@ data), then runs concurrent httpx clients for `--seconds`, each in a loop on its
 and prints per route: clients, requests/s, errors, p50, p99, max. Several `--api-workers`
 (comma-separated) measure one server after the other, each with its own campaign;
 `--write-docs` writes their table as docs/results/bench_latency.md. The load generator is one
-asyncio process at normal priority (it competes for the CPU as the users' browsers would
-not: the figures are an upper bound). It warns if the campaign ran out of runs before the
-end (then the cores were not busy throughout: give more `--cases`).
+asyncio process at normal priority, each client a bare HTTP/1.1 keep-alive connection of its
+own (asyncio streams: httpx's shared pool cost more CPU per request than the server did); it
+still competes for the CPU as the users' browsers would not: the figures are an upper bound.
+It warns if the campaign ran out of runs before the end (then the cores were not busy
+throughout: give more `--cases`).
 """
 
 import argparse
@@ -84,23 +86,46 @@ def _wait(pred, timeout_s: float, what: str) -> None:
     raise SystemExit(f"bench_latency: {what} not within {timeout_s:g} s")
 
 
-async def _client(http: httpx.AsyncClient, route: Route, t_end: float) -> None:
+async def _get(conn: tuple[asyncio.StreamReader, asyncio.StreamWriter], request: bytes) -> int:
+    """One keep-alive HTTP/1.1 GET on `conn`: its status code (the body read and dropped)."""
+    reader, writer = conn
+    writer.write(request)
+    status = await reader.readline()
+    length = 0
+    while (line := await reader.readline()) not in (b"\r\n", b""):
+        name, _, value = line.partition(b":")
+        if name.strip().lower() == b"content-length":
+            length = int(value)
+    await reader.readexactly(length)
+    return int(status.split()[1])
+
+
+async def _client(host: str, port: int, route: Route, t_end: float) -> None:
+    """A poller: its route in a loop on one keep-alive connection (a new one after an error)."""
+    request = f"GET {route.path} HTTP/1.1\r\nHost: {host}:{port}\r\n\r\n".encode()
+    conn = None
     while time.monotonic() < t_end:
         t0 = time.perf_counter()
         try:
-            r = await http.get(route.path)
-            ok = r.status_code == 200
-        except httpx.HTTPError:
+            conn = conn or await asyncio.open_connection(host, port)
+            ok = await asyncio.wait_for(_get(conn, request), 60.0) == 200
+        except (OSError, ValueError, IndexError, asyncio.IncompleteReadError, TimeoutError):
             ok = False
+            if conn is not None:
+                conn[1].close()
+            conn = None
         route.latencies_s.append(time.perf_counter() - t0)
         route.errors += not ok
+    if conn is not None:
+        conn[1].close()
 
 
-async def _load(base: str, routes: list[Route], seconds: float) -> None:
-    limits = httpx.Limits(max_connections=sum(r.clients for r in routes))
-    async with httpx.AsyncClient(base_url=base, timeout=60.0, limits=limits) as http:
-        t_end = time.monotonic() + seconds
-        await asyncio.gather(*(_client(http, r, t_end) for r in routes for _ in range(r.clients)))
+async def poll(base: str, routes: list[Route], seconds: float) -> None:
+    """Every route's clients polling it for `seconds`, each on its own connection."""
+    url = httpx.URL(base)
+    host, port = url.host, url.port or 80
+    t_end = time.monotonic() + seconds
+    await asyncio.gather(*(_client(host, port, r, t_end) for r in routes for _ in range(r.clients)))
 
 
 def _ms(x: float) -> str:
@@ -131,7 +156,7 @@ def main() -> None:
         print("| route | clients | requests/s | errors | p50 | p99 | max |")
         print("|---|---|---|---|---|---|---|")
         for r in routes:
-            row = _row(r, args.seconds)
+            row = table_row(r, args.seconds)
             print("| " + " | ".join(str(x) for x in row) + " |")
             rows.append([api_workers, *row])
     if stamp is not None:
@@ -160,7 +185,7 @@ def main() -> None:
         print(f"bench_latency: wrote {path}")
 
 
-def _row(r: Route, seconds: float) -> list[object]:
+def table_row(r: Route, seconds: float) -> list[object]:
     lat = np.array(r.latencies_s)
     return [
         r.name,
@@ -208,7 +233,7 @@ def _measure(args: argparse.Namespace, api_workers: int) -> tuple[list[Route], s
             ]
             before = done()
             load = os.getloadavg()[0]
-            asyncio.run(_load(base, routes, args.seconds))
+            asyncio.run(poll(base, routes, args.seconds))
             after = done()
         finally:
             os.killpg(proc.pid, signal.SIGINT)

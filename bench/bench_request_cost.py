@@ -1,7 +1,7 @@
 """The server's cost of one poll of a campaign's status, cases and stats, with no other load.
 
     python -m bench.bench_request_cost [--cases 200] [--requests 300] [--rounds 5]
-        [--store DIR] [--profile S]
+        [--store DIR] [--pollers-s S] [--profile S]
 
 Flies a campaign of `--cases` cases by pc and openloop (bench_latency's explicit open-loop
 table) with `ascent campaign run` into a store (with `--store DIR`, once: a later run reuses
@@ -19,13 +19,16 @@ request's round trip [ms] (one client, no worker: the server's cost plus the loo
 the client's, the more so on a loaded machine). The requests go in `--rounds` rounds of
 `--requests / --rounds` per route, the routes taking turns. It also prints the
 uncached statistics' cost (worker.analysis.stats.method_stats, what the first stats poll
-after a run finishes pays) and the load average before and after. With `--profile S`, it then
+after a run finishes pays) and the load average before and after. With `--pollers-s S`, it
+then runs bench_latency's closed-loop pollers on the quiet server for S seconds (p50, p99 per
+route: the cost of concurrency without the pool's). With `--profile S`, it then
 polls each route for S seconds while py-spy (if installed) samples the server, and prints the
 functions with the largest shares of its busy samples (threads waiting for work left out; a
 thread in SQLite or in a socket write counts).
 """
 
 import argparse
+import asyncio
 import json
 import os
 import re
@@ -45,6 +48,7 @@ import httpx
 import numpy as np
 import psutil
 
+from bench import bench_latency as latency
 from sim_core.models import constants as C
 
 REPO = Path(__file__).resolve().parents[1]
@@ -194,6 +198,13 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--store", type=Path, help="the flown store, kept and reused")
     ap.add_argument(
+        "--pollers-s",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="then bench_latency's pollers for S seconds",
+    )
+    ap.add_argument(
         "--profile", type=float, default=0.0, metavar="S", help="py-spy each route for S seconds"
     )
     args = ap.parse_args()
@@ -218,6 +229,8 @@ def main() -> None:
                 trips, cpu_s = _time(http, server, paths, args.requests, args.rounds)
                 load_after = os.getloadavg()
             _report(camp, trips, cpu_s, data, (load_before, load_after))
+            if args.pollers_s:
+                _pollers(base, server, paths, args.pollers_s)
             if args.profile:
                 _profile(base, server, paths, args.profile)
         finally:
@@ -226,6 +239,31 @@ def main() -> None:
                 proc.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
+
+
+def _pollers(base: str, server: psutil.Process, paths: dict[str, str], seconds: float) -> None:
+    """bench_latency's closed-loop pollers (16 status, 8 cases, 8 stats) for `seconds`, on
+    this server with no worker: p50 and p99 per route, and the CPU share [%] the server and
+    the pollers' process took."""
+    routes = [
+        latency.Route("status", paths["status"], 16),
+        latency.Route("cases", paths["cases"], 8),
+        latency.Route("stats", paths["stats"], 8),
+    ]
+    me = psutil.Process()  # (the server is its child: its own times, not _cpu_s)
+    c0, m0, t0 = _cpu_s(server), sum(me.cpu_times()[:2]), time.perf_counter()
+    asyncio.run(latency.poll(base, routes, seconds))
+    wall_s = time.perf_counter() - t0
+    server_pct = 100 * (_cpu_s(server) - c0) / wall_s
+    pollers_pct = 100 * (sum(me.cpu_times()[:2]) - m0) / wall_s
+    print(
+        f"\n{seconds:g} s of closed-loop pollers, no worker: server CPU {server_pct:.0f} %, "
+        f"pollers' process {pollers_pct:.0f} % (of one core)"
+    )
+    print("| route | clients | requests/s | errors | p50 | p99 | max |")
+    print("|---|---|---|---|---|---|---|")
+    for r in routes:
+        print("| " + " | ".join(str(x) for x in latency.table_row(r, seconds)) + " |")
 
 
 def _report(
