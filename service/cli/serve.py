@@ -26,10 +26,12 @@ settings passed in the environment); the worker child, if any, is still one, sta
 stopped by this (the supervising) process. A stop signal reaches every API process: each
 then gives up its waiting plot renders, and the supervisor stops the worker child at once.
 Each API process keeps its own submit rate buckets (ASCENT_SUBMIT_RATE_PER_MIN is per
-process) and its own caches of plots and statistics.
+process) and its own caches of plots and statistics, and freezes the objects of its loaded
+app out of the garbage collector's scans (`frozen`) before it serves.
 """
 
 import argparse
+import gc
 import ipaddress
 import logging
 import os
@@ -200,7 +202,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     try:
         # the schema upgraded here, before the worker (and any API process) opens the database
         if settings.api_workers == 1:
-            app: Any = create_app(settings)
+            app: Any = frozen(create_app(settings))
         else:  # each API process builds its own (api_app)
             upgrade_schema(settings.url)
             app = f"{__name__}:api_app"
@@ -275,7 +277,18 @@ def api_app() -> Any:
                 then(signum, frame)
 
             signal.signal(sig, close_plots)
-    return create_app()
+    return frozen(create_app())
+
+
+def frozen(app: Any) -> Any:
+    """`app`, with every object alive now (the loaded app: modules, CasADi functions, tables,
+    some 220 000 objects) moved out of the garbage collector's reach (`gc.freeze`): a full
+    collection, which the requests' garbage sets off every few seconds, then scans only what
+    came after. Scanning all of them stopped every request in flight for 100-160 ms each
+    time."""
+    gc.collect()
+    gc.freeze()
+    return app
 
 
 def _as_interrupt(_signum: int, _frame: Any) -> None:
