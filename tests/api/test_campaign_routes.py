@@ -1,6 +1,7 @@
 """The campaign routes in-process (no worker: runs stay queued; `prepare` samples the cases as
 the worker would): the submitted definition over the thesis preset, the honest state before the
-cases exist, paging and filters, cancel of a queued campaign, presets."""
+cases exist, paging and filters, polls that follow the runs' moves, cancel of a queued campaign,
+presets."""
 
 from apilib import fast_body, prepare
 
@@ -161,3 +162,40 @@ def test_each_preset_of_presets_submits_back_as_it_is(client):
     }
     r = client.post("/api/v1/campaigns", json=clipped)
     assert r.status_code == 201, r.text
+
+
+def test_polls_follow_the_runs_as_they_move(client):
+    """The status, cases and stats polls (whose case draws and statistics are kept between
+    polls) answer every claim and finish at the next poll; the draws stay those of the cases."""
+    from worker.store import queue
+
+    cid = client.post("/api/v1/campaigns", json=fast_body(cases=3)).json()["id"]
+    prepare(client)
+    camp, cases = f"/api/v1/campaigns/{cid}", f"/api/v1/campaigns/{cid}/cases"
+    first = client.get(cases).json()
+    (stats,) = client.get(f"{camp}/stats").json()["methods"]
+    assert (stats["method"], stats["runs"], stats["done"]) == ("openloop", 3, 0)
+    eng, owner = client.app.state.engine, queue.new_owner()
+    (claim,) = queue.claim_runs(eng, owner, 1, 60.0)
+    polled = client.get(cases).json()["items"][claim.case_index]
+    assert polled["runs"]["openloop"]["status"] == "running"
+    assert polled["runs"]["openloop"]["attempt"] == 1
+    assert client.get(camp).json()["counts"]["openloop"]["running"] == 1
+    done = {"end_reason": "meco", "injected_weight_lb": 1234.5, "wall_time_s": 0.5}
+    assert queue.finish_done(eng, claim, owner, done)
+    polled = client.get(cases).json()
+    run = polled["items"][claim.case_index]["runs"]["openloop"]
+    assert (run["status"], run["injected_weight_lb"], run["wall_time_s"]) == ("done", 1234.5, 0.5)
+    assert [c["draws"] for c in polled["items"]] == [c["draws"] for c in first["items"]]
+    assert client.get(camp).json()["counts"]["openloop"] == {
+        "queued": 2,
+        "running": 0,
+        "done": 1,
+        "failed": 0,
+        "timeout": 0,
+        "cancelled": 0,
+    }
+    (stats,) = client.get(f"{camp}/stats").json()["methods"]
+    assert (stats["method"], stats["runs"], stats["done"]) == ("openloop", 3, 1)
+    assert client.get("/api/v1/campaigns/999/cases").status_code == 404
+    assert client.get("/api/v1/campaigns/999/stats").status_code == 404
