@@ -87,7 +87,7 @@ class LocalClient(Calls):
         return self.get(created.id)
 
     def get(self, campaign_id: int) -> Campaign:
-        return _answer(lambda: routes_campaigns.get_campaign(campaign_id, self.engine))
+        return _answer(lambda: routes_campaigns.campaign_view(self.engine, campaign_id))
 
     def vehicles(self) -> list[Vehicle]:
         """The shipped definitions (as `Client.vehicles`), from this install's files."""
@@ -135,7 +135,7 @@ class LocalClient(Calls):
         )
 
     def stats(self, campaign_id: int) -> Stats:
-        out = _answer(lambda: routes_campaigns.campaign_stats(campaign_id, self.engine))
+        out = _answer(lambda: routes_campaigns.stats_view(self.engine, campaign_id))
         return Stats.model_validate(out)
 
     def verdicts(self, campaign_id: int) -> Verdicts:
