@@ -54,8 +54,8 @@ def main() -> None:
         opt, opt_s = _timed("optimize", case, args.repeat)
         ol, ol_s = _timed("openloop", case, args.repeat)
         s = opt.summary  # type: ignore[attr-defined]
-        xf = np.asarray(opt.histories.position_eci_ft[-1])  # type: ignore[attr-defined]
-        vf = np.asarray(opt.histories.velocity_eci_fps[-1])  # type: ignore[attr-defined]
+        xf = np.asarray(opt.history.position_eci_ft[-1])  # type: ignore[attr-defined]
+        vf = np.asarray(opt.history.velocity_eci_fps[-1])  # type: ignore[attr-defined]
         start = estimates.start_state(d.planet, d.mission.initial_state)
         v = d.vehicle
         ideal = (
