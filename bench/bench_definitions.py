@@ -107,6 +107,9 @@ def main() -> None:
                 "MECO state needs from the start without losses (gravity, steering, drag)",
                 "wall time per run: median of the repeats, after one untimed run (builds, "
                 "nominal optimum)",
+                "openloop in box: the optimum's table (solved at the 10 s NLP step) flown at "
+                "the 1 s step misses a tight apsis band; optimize's defect correction and "
+                "polish at the 1 s step are what put its own flight inside",
             ),
         )
 
