@@ -46,7 +46,8 @@ from sim_core.methods.pc import GuidanceFailed
 from sim_core.sim.case import Case
 from sim_core.sim.results import HANDOVER_KEY
 from sim_core.uncertainty.dispersions import Dispersions, sample_case
-from worker.analysis.stats import APOGEE_MID_NMI, PERIGEE_MID_NMI, THESIS_FIGURES
+from worker.analysis.stats import THESIS_FIGURES
+from worker.definitions import THESIS_JUDGING
 
 VARIANTS = {
     "thesis": THESIS,
@@ -203,8 +204,8 @@ def main() -> None:
                 inside += s.in_target_box
                 guarded += HANDOVER_KEY in r.details
                 gaps.append(optimum[k] - s.injected_weight_lb)
-                per.append(s.perigee_altitude_nmi - PERIGEE_MID_NMI)
-                apo.append(s.apogee_altitude_nmi - APOGEE_MID_NMI)
+                per.append(s.perigee_altitude_nmi - THESIS_JUDGING.perigee_mid_nmi)
+                apo.append(s.apogee_altitude_nmi - THESIS_JUDGING.apogee_mid_nmi)
             n = len(cases)
             g = np.array(gaps)
             g = g[np.isfinite(g)]

@@ -201,7 +201,7 @@ class CampaignDefinition(BaseModel):
             d = loaded.definition
             self.__dict__.update(definition=d, definition_sha256=loaded.digest)  # frozen
             if "requirements" not in self.model_fields_set:  # the defaults of its target
-                self.__dict__["requirements"] = default_requirements(d.mission.target)
+                self.__dict__["requirements"] = default_requirements(d.mission.target, d.vehicle)
         found = check(d)
         if found.errors:
             raise _error("definition", found.errors[0], d)

@@ -11,12 +11,14 @@ What flies: the thesis' definition (digest `thesis().digest`) every method; anot
 `DEFINITION_METHODS`, if the compiled code takes its numbers (`Case.check_compiled`).
 """
 
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from typing import Any
 
 from sim_core.definition import Definition, DefinitionError, Loaded, load, shipped_names
 from sim_core.definition.loading import SECTIONS, shipped_dir
+from sim_core.models import constants as C
 from sim_core.sim.case import Case
 from worker.execution.methods import METHODS
 
@@ -118,6 +120,35 @@ def refusal(method: str, definition: Definition, digest: str) -> str | None:
     except ValueError as exc:
         return str(exc)
     return None
+
+
+@dataclass(frozen=True)
+class Judging:
+    """What a campaign's results are measured from: the middles of its target's apsides
+    ranges [nmi] (the apsis errors) and its engines' Isp [s] (the velocity equivalent of a
+    weight loss)."""
+
+    perigee_mid_nmi: float
+    apogee_mid_nmi: float
+    isp_s: float
+
+
+THESIS_JUDGING = Judging(0.5 * sum(C.TARGET_PERIGEE_NMI), 0.5 * sum(C.TARGET_APOGEE_NMI), C.ISP_S)
+
+
+def judging(raw: dict[str, Any]) -> Judging:
+    """The `Judging` of a stored campaign definition (the thesis' without one)."""
+    d = raw.get("definition")
+    if not isinstance(d, dict) or is_thesis(stored(raw)[1]):
+        return THESIS_JUDGING
+    resolved = Definition.model_validate(d).resolved()
+    t = resolved.mission.target
+    assert t.perigee_altitude_range_nmi and t.apogee_altitude_range_nmi
+    return Judging(
+        0.5 * sum(t.perigee_altitude_range_nmi),
+        0.5 * sum(t.apogee_altitude_range_nmi),
+        resolved.vehicle.engines.isp_s,
+    )
 
 
 def stored(raw: dict[str, Any]) -> tuple[str, str]:

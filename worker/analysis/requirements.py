@@ -30,6 +30,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from sim_core.definition.target import Target
+from sim_core.definition.vehicle import Vehicle
 from worker.store.db import SUMMARY_COLUMNS
 
 # the share of a normal variable within +-3 sigma of its mean (two-sided; one-sided, below
@@ -166,19 +167,36 @@ Requirement = Annotated[
 ]
 
 
-def default_requirements(target: Target | None = None) -> list[Requirement]:
-    """The thesis' requirements, each at 0.9973 with 0.90 confidence, for a mission's `target`
-    (default: the thesis'): the apsides tolerances are the thesis' as shares of its apsides'
-    altitudes (0.40 nmi of 50 nmi, 0.25 nmi of 100 nmi), so the thesis' target gives them
-    exactly; inside the box is inside the target's."""
+def default_requirements(
+    target: Target | None = None, vehicle: Vehicle | None = None
+) -> list[Requirement]:
+    """The thesis' requirements, each at 0.9973 with 0.90 confidence, for a mission's (resolved)
+    `target` and its `vehicle` (default: the thesis'):
+
+    - the apsides tolerances are the thesis' as shares of its apsides' altitudes (0.40 nmi of
+      50 nmi, 0.25 nmi of 100 nmi), at least the target box's reach from the middle of its
+      range (half its width plus its tolerance), so the thesis' target gives them exactly;
+    - inside the box is inside the target's;
+    - the injected weight: the thesis' 45,000 lb for a vehicle that does not enforce its
+      propellant load (as the thesis'), else its dry mass (the load lasts to MECO)."""
     apsides = ApsidesWithin()
     if target is not None:
         apsides = ApsidesWithin(
-            perigee_tolerance_nmi=PERIGEE_TOLERANCE_NMI
-            * target.perigee_altitude_nmi
-            / THESIS_PERIGEE_NMI,
-            apogee_tolerance_nmi=APOGEE_TOLERANCE_NMI
-            * target.apogee_altitude_nmi
-            / THESIS_APOGEE_NMI,
+            perigee_tolerance_nmi=max(
+                PERIGEE_TOLERANCE_NMI * target.perigee_altitude_nmi / THESIS_PERIGEE_NMI,
+                _reach(target.perigee_altitude_range_nmi, target.apsis_tolerance_nmi),
+            ),
+            apogee_tolerance_nmi=max(
+                APOGEE_TOLERANCE_NMI * target.apogee_altitude_nmi / THESIS_APOGEE_NMI,
+                _reach(target.apogee_altitude_range_nmi, target.apsis_tolerance_nmi),
+            ),
         )
-    return [ReachesOrbit(), InTargetBox(), apsides, InjectedWeight(), LossVsOptimum()]
+    weight = InjectedWeight()
+    if vehicle is not None and vehicle.propellant_limit_enforced:
+        weight = InjectedWeight(min_injected_weight_lb=vehicle.mass_final_lb)
+    return [ReachesOrbit(), InTargetBox(), apsides, weight, LossVsOptimum()]
+
+
+def _reach(span: tuple[float, float] | None, tolerance: float | None) -> float:
+    """Half a range's width plus its tolerance [nmi] (0 for a target not resolved)."""
+    return 0.0 if span is None else 0.5 * (span[1] - span[0]) + (tolerance or 0.0)

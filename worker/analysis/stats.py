@@ -18,8 +18,9 @@ from sqlalchemy.engine import Engine
 
 from sim_core.models import constants as C
 from sim_core.sim.results import HANDOVER_KEY
+from worker.definitions import judging
 from worker.execution.methods import OPTIMUM, paired
-from worker.store.db import Run
+from worker.store.db import Campaign, Run
 from worker.store.states import PENDING_RUN_STATUSES, RunStatus
 
 _NN_THESIS = (
@@ -31,8 +32,6 @@ THESIS_FIGURES = {  # thesis chapter 5 (500 dispersed cases), for side-by-side t
     "nn": _NN_THESIS,
     "nn-thesis": _NN_THESIS,
 }
-PERIGEE_MID_NMI = 0.5 * sum(C.TARGET_PERIGEE_NMI)
-APOGEE_MID_NMI = 0.5 * sum(C.TARGET_APOGEE_NMI)
 
 
 @dataclass(frozen=True)
@@ -84,7 +83,11 @@ def method_stats(engine: Engine, campaign_id: int) -> list[MethodStats]:
         Run.details[HANDOVER_KEY].as_float().label("handover_s"),
     )
     with engine.connect() as conn:
+        raw = conn.execute(
+            sa.select(Campaign.definition).where(Campaign.id == campaign_id)
+        ).scalar_one_or_none()
         rows = conn.execute(sa.select(*cols).where(Run.campaign_id == campaign_id)).all()
+    ref = judging(raw or {})
     by_method: dict[str, list[sa.Row]] = {}
     for r in rows:
         by_method.setdefault(r.method, []).append(r)
@@ -104,17 +107,17 @@ def method_stats(engine: Engine, campaign_id: int) -> list[MethodStats]:
             if r.case_index in optimum and paired(method)
         ]
         gap = np.array([o - m for o, m in pairs])
-        dv = np.array([C.ISP_S * C.G0_FPS2 * math.log(o / m) for o, m in pairs if o > 0 < m])
+        dv = np.array([ref.isp_s * C.G0_FPS2 * math.log(o / m) for o, m in pairs if o > 0 < m])
         per = np.array(
             [
-                abs(r.perigee_altitude_nmi - PERIGEE_MID_NMI)
+                abs(r.perigee_altitude_nmi - ref.perigee_mid_nmi)
                 for r in done
                 if r.perigee_altitude_nmi is not None
             ]
         )
         apo = np.array(
             [
-                abs(r.apogee_altitude_nmi - APOGEE_MID_NMI)
+                abs(r.apogee_altitude_nmi - ref.apogee_mid_nmi)
                 for r in done
                 if r.apogee_altitude_nmi is not None
             ]

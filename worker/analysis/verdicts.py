@@ -35,7 +35,6 @@ import sqlalchemy as sa
 from pydantic import BaseModel, Field
 from sqlalchemy.engine import Engine
 
-from sim_core.models import constants as C
 from worker.analysis.confidence import (
     VerdictName,
     clopper_pearson,
@@ -46,11 +45,10 @@ from worker.analysis.confidence import (
 )
 from worker.analysis.requirements import CONFIDENCE, OPS, ColumnTest, Requirement
 from worker.campaign import CampaignDefinition
+from worker.definitions import judging
 from worker.store.db import Campaign, Run
 from worker.store.states import FAILED_RUN_STATUSES, PENDING_RUN_STATUSES, RunStatus
 
-PERIGEE_MID_NMI = 0.5 * sum(C.TARGET_PERIGEE_NMI)
-APOGEE_MID_NMI = 0.5 * sum(C.TARGET_APOGEE_NMI)
 TOLERANCE_PROBABILITIES = (0.90, 0.99, 0.9973)
 TOLERANCE_COLUMNS = (
     "injected_weight_lb",
@@ -90,7 +88,8 @@ class RunRecord:
 
 def load_runs(engine: Engine, campaign_id: int) -> list[RunRecord]:
     """Every run of a campaign with its derived values (loss against the paired optimum,
-    apsis errors from the middles of the eq. 4.9 ranges), ordered by method and case."""
+    apsis errors from the middles of its target's apsides ranges: `definitions.judging`),
+    ordered by method and case."""
     from worker.analysis.requirements import STORED_COLUMNS
 
     cols = [
@@ -103,11 +102,15 @@ def load_runs(engine: Engine, campaign_id: int) -> list[RunRecord]:
         Run.in_target_box,
     ] + [getattr(Run, c) for c in STORED_COLUMNS]
     with engine.connect() as conn:
+        raw = conn.execute(
+            sa.select(Campaign.definition).where(Campaign.id == campaign_id)
+        ).scalar_one_or_none()
         rows = conn.execute(
             sa.select(*cols)
             .where(Run.campaign_id == campaign_id)
             .order_by(Run.method, Run.case_index)
         ).all()
+    mids = judging(raw or {})
     optimum = {
         r.case_index: r.injected_weight_lb
         for r in rows
@@ -123,8 +126,8 @@ def load_runs(engine: Engine, campaign_id: int) -> list[RunRecord]:
         w, per, apo = v["injected_weight_lb"], v["perigee_altitude_nmi"], v["apogee_altitude_nmi"]
         o = optimum.get(r.case_index)
         v["loss_vs_optimum_lb"] = o - w if o is not None and w is not None else None
-        v["perigee_error_nmi"] = abs(per - PERIGEE_MID_NMI) if per is not None else None
-        v["apogee_error_nmi"] = abs(apo - APOGEE_MID_NMI) if apo is not None else None
+        v["perigee_error_nmi"] = abs(per - mids.perigee_mid_nmi) if per is not None else None
+        v["apogee_error_nmi"] = abs(apo - mids.apogee_mid_nmi) if apo is not None else None
         out.append(
             RunRecord(
                 r.case_index,

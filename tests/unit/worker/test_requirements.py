@@ -49,8 +49,15 @@ def test_the_default_requirements_are_those_of_the_missions_target():
     assert default_requirements(thesis) == default_requirements()
     gto = definitions.shipped("centaur-gto").definition.mission.target
     apsides = next(r for r in default_requirements(gto) if isinstance(r, ApsidesWithin))
-    assert apsides.perigee_tolerance_nmi == pytest.approx(0.40 * gto.perigee_altitude_nmi / 50)
+    # the thesis' shares of the apsides' altitudes, at least the box's reach from its middle
+    per, apo = gto.perigee_altitude_range_nmi, gto.apogee_altitude_range_nmi
+    reach = 0.5 * (per[1] - per[0]) + gto.apsis_tolerance_nmi
+    assert apsides.perigee_tolerance_nmi == pytest.approx(reach)  # 1.5 band > 0.8 nmi
+    assert reach > 0.40 * gto.perigee_altitude_nmi / 50
     assert apsides.apogee_tolerance_nmi == pytest.approx(0.25 * gto.apogee_altitude_nmi / 100)
+    vehicle = definitions.shipped("centaur-gto").definition.vehicle
+    weight = next(r for r in default_requirements(gto, vehicle) if r.kind == "injected_weight")
+    assert weight.min_injected_weight_lb == vehicle.mass_final_lb  # it enforces its load
     lighter = definitions.thesis().definition.model_dump(mode="json")
     lighter["vehicle"]["mass_initial_lb"] = 300_000.0
     d = make_definition(vehicle=lighter, methods=["optimize"], cases=2)
