@@ -50,7 +50,7 @@ def test_the_default_requirements_are_those_of_the_missions_target():
     gto = definitions.shipped("centaur-gto").definition.mission.target
     apsides = next(r for r in default_requirements(gto) if isinstance(r, ApsidesWithin))
     # the thesis' shares of the apsides' altitudes, at least the box's reach from its middle
-    per, apo = gto.perigee_altitude_range_nmi, gto.apogee_altitude_range_nmi
+    per = gto.perigee_altitude_range_nmi
     reach = 0.5 * (per[1] - per[0]) + gto.apsis_tolerance_nmi
     assert apsides.perigee_tolerance_nmi == pytest.approx(reach)  # 1.5 band > 0.8 nmi
     assert reach > 0.40 * gto.perigee_altitude_nmi / 50
