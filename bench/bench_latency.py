@@ -74,6 +74,15 @@ def _serve(tmp: Path, port: int, workers: int, api_workers: int) -> subprocess.P
     return subprocess.Popen(cmd, env=env, stdout=log, stderr=log, start_new_session=True)
 
 
+def stop(proc: subprocess.Popen[bytes]) -> None:
+    """Stop a server started by `_serve` (SIGINT to its group, SIGKILL after 30 s)."""
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        proc.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+
+
 def _wait(pred, timeout_s: float, what: str) -> None:
     t_end = time.monotonic() + timeout_s
     while time.monotonic() < t_end:
@@ -236,11 +245,7 @@ def _measure(args: argparse.Namespace, api_workers: int) -> tuple[list[Route], s
             asyncio.run(poll(base, routes, args.seconds))
             after = done()
         finally:
-            os.killpg(proc.pid, signal.SIGINT)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
+            stop(proc)
 
     total = 2 * args.cases
     note = (

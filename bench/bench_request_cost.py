@@ -33,7 +33,6 @@ import json
 import os
 import re
 import shutil
-import signal
 import socket
 import statistics
 import subprocess
@@ -234,11 +233,7 @@ def main() -> None:
             if args.profile:
                 _profile(base, server, paths, args.profile)
         finally:
-            os.killpg(proc.pid, signal.SIGINT)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
+            latency.stop(proc)
 
 
 def _pollers(base: str, server: psutil.Process, paths: dict[str, str], seconds: float) -> None:

@@ -28,20 +28,8 @@ def test_the_nominal_case_optimizes_into_its_own_box(name):
 
 def test_a_centaur_campaign_flies_every_run_with_verdicts_and_sensitivity(tmp_path):
     sa = store_args(tmp_path)
-    rc, out, err = run(
-        "campaign",
-        "run",
-        "--vehicle",
-        "centaur-gto",
-        "--methods",
-        "optimize,openloop",
-        "--cases",
-        "8",
-        "--workers",
-        "2",
-        *sa,
-        tmp_path=tmp_path,
-    )
+    args = "campaign run --vehicle centaur-gto --methods optimize,openloop --cases 8 --workers 2"
+    rc, out, err = run(*args.split(), *sa, tmp_path=tmp_path)
     assert rc == 0, err
     assert "campaign 1: done" in out
     rows = {line.split()[0]: line.split() for line in out.splitlines() if line.strip()}
