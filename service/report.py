@@ -19,7 +19,7 @@ from sqlalchemy.engine import Engine
 from service.campaign_plots import PLOT_NAMES, NoPlotData, load_campaign_data, render
 from service.report_verdicts import verdict_sections
 from worker import definitions
-from worker.analysis.stats import MethodStats, method_stats
+from worker.analysis.stats import MethodStats, method_stats, thesis_figures
 from worker.store.db import Campaign, Run
 from worker.store.states import FAILED_RUN_STATUSES
 
@@ -114,7 +114,7 @@ td,th{{border:1px solid #ccc;padding:3px 6px;text-align:right}}img{{max-width:10
 </head><body><h1>{title}</h1><p>seed {camp.seed}, status {html.escape(camp.status)};
 definition {html.escape(name)} (SHA-256 <code>{digest}</code>,
 <a href="definition.json">definition.json</a>)</p>
-<h2>Per-method results</h2>{_table(stats, definitions.thesis_figures(digest))}
+<h2>Per-method results</h2>{_table(stats, thesis_figures(digest))}
 {verdict_sections(engine, campaign_id, data_dir, out_dir)}
 {sections}<h2>Failed runs ({len(failed)})</h2><table><tr><th>case</th><th>method</th><th>status</th>
 <th>reason</th></tr>{fail_rows}</table></body></html>"""

@@ -159,14 +159,6 @@ def stored(raw: dict[str, Any]) -> tuple[str, str]:
     return str(name or THESIS), str(raw.get("definition_sha256") or thesis().digest)
 
 
-def thesis_figures(digest: str) -> dict[str, str]:
-    """The thesis' chapter 5 figures per method to show beside a campaign's: only for one
-    that flies the thesis definition (another is no comparison)."""
-    from worker.analysis.stats import THESIS_FIGURES
-
-    return dict(THESIS_FIGURES) if is_thesis(digest) else {}
-
-
 def summary(name: str) -> dict[str, Any]:
     """A shipped definition's name, description, digest, headline numbers and the methods
     that fly it."""

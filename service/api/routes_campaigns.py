@@ -27,7 +27,7 @@ from service.api.schemas import (
 )
 from service.json_safe import finite
 from worker import definitions
-from worker.analysis.stats import method_stats
+from worker.analysis.stats import method_stats, thesis_figures
 from worker.campaign import PRESETS, CampaignDefinition, make_definition
 from worker.execution.prepare import body_sha256, check_first_case, enqueue_campaign
 from worker.store import listing, queue
@@ -298,7 +298,7 @@ def stats_view(eng: Engine, campaign_id: int) -> dict[str, Any]:
 
 def _stats_body(eng: Engine, campaign_id: int) -> dict[str, Any]:
     row = deps.campaign_or_404(eng, campaign_id)
-    thesis = definitions.thesis_figures(definitions.stored(row.definition)[1])
+    thesis = thesis_figures(definitions.stored(row.definition)[1])
     stats = method_stats(eng, campaign_id)
     return {"methods": [finite(s.as_dict()) for s in stats], "thesis": thesis}
 

@@ -82,8 +82,7 @@ def campaign_table(engine: Any, campaign_id: int) -> str:
     paired
     gap to the optimum, wall time, next to the thesis' figures (a campaign on the thesis
     definition)."""
-    from worker.analysis.stats import method_stats
-    from worker.definitions import thesis_figures
+    from worker.analysis.stats import method_stats, thesis_figures
     from worker.execution.prepare import load_definition
 
     figures = thesis_figures(load_definition(engine, campaign_id).definition_sha256)

@@ -116,7 +116,12 @@ def test_both_clients_list_the_shipped_vehicles(tmp_path):
         vehicles = remote.vehicles()
         assert all(isinstance(v, Vehicle) for v in vehicles)
         assert [v.model_dump() for v in vehicles] == answer
-        assert [v.model_dump() for v in local.vehicles()] == answer
+        # the methods this process registered: the test plugins' fault methods, when another
+        # test of this process loaded them, besides the server's
+        mine = [v.model_dump() for v in local.vehicles()]
+        for v in mine:
+            v["methods"] = [m for m in v["methods"] if not m.startswith("fault_")]
+        assert mine == answer
     names = {v.name: v for v in vehicles}
     assert {"thesis-tsto", "centaur-gto", "simple-vacuum"} <= set(names)
     assert "pc" in names["thesis-tsto"].methods and "pc" not in names["centaur-gto"].methods

@@ -18,7 +18,7 @@ from sqlalchemy.engine import Engine
 
 from sim_core.models import constants as C
 from sim_core.sim.results import HANDOVER_KEY
-from worker.definitions import judging
+from worker.definitions import is_thesis, judging
 from worker.execution.methods import OPTIMUM, paired
 from worker.store.db import Campaign, Run
 from worker.store.states import PENDING_RUN_STATUSES, RunStatus
@@ -183,3 +183,9 @@ def paired_differences(engine: Engine, first_id: int, second_id: int) -> dict[st
         if d:
             out[m] = d
     return out
+
+
+def thesis_figures(digest: str) -> dict[str, str]:
+    """The thesis' chapter 5 figures per method to show beside a campaign's: only for one
+    that flies the thesis definition (another is no comparison)."""
+    return dict(THESIS_FIGURES) if is_thesis(digest) else {}
