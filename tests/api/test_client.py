@@ -116,11 +116,13 @@ def test_both_clients_list_the_shipped_vehicles(tmp_path):
         vehicles = remote.vehicles()
         assert all(isinstance(v, Vehicle) for v in vehicles)
         assert [v.model_dump() for v in vehicles] == answer
-        # the methods this process registered: the test plugins' fault methods, when another
-        # test of this process loaded them, besides the server's
+        # this process may have registered more methods (other tests' plugins) than the
+        # server's: compared on the server's methods
+        methods = httpx.get(srv.url + "/api/v1/methods").raise_for_status().json()["methods"]
+        served = {m["name"] for m in methods}
         mine = [v.model_dump() for v in local.vehicles()]
         for v in mine:
-            v["methods"] = [m for m in v["methods"] if not m.startswith("fault_")]
+            v["methods"] = [m for m in v["methods"] if m in served]
         assert mine == answer
     names = {v.name: v for v in vehicles}
     assert {"thesis-tsto", "centaur-gto", "simple-vacuum"} <= set(names)
