@@ -18,7 +18,6 @@ from pydantic import ValidationError
 from service.cli.errors import UserError
 from sim_core.compiled import codegen
 from sim_core.definition import DefinitionError
-from sim_core.methods.table_limits import box_of
 from sim_core.models import constants as C
 from sim_core.models.aero import AeroTableError, AeroTables, load_tables, unit_tables
 from sim_core.models.atmosphere.profile_files import (
@@ -100,10 +99,9 @@ def _build_constant_aero(case: Case, method: str) -> None:
     """Build the code of constant-aero vehicles the flight needs if it is not cached (the
     flight model; the NLP of the case's box unless open loop flies its given table), saying
     so, with `ascent build`'s progress lines."""
-    from worker.execution.build import build_libraries, missing_constant_aero, progress_line
+    from worker.execution.build import build_libraries, missing_for, progress_line
 
-    forms = () if method == "openloop" else (box_of(case).round,)
-    todo = missing_constant_aero(forms)
+    todo = missing_for(case, nlp=method != "openloop")
     if codegen.compiler() is None or not todo:
         return
     print(

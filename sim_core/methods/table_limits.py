@@ -23,6 +23,7 @@ from sim_core.definition.steering import UserBounds
 from sim_core.definition.target import FT_PER_NMI
 from sim_core.models import constants as C
 from sim_core.models.targets import THESIS_BOX, Box
+from sim_core.sim import results
 from sim_core.sim.case import Case
 
 Range = tuple[float, float]
@@ -77,17 +78,11 @@ def box_of(case: Case) -> Box:
     """The case's target box: its resolved mission's ranges on its planet."""
     if case.definition is None:
         return THESIS_BOX
-    t = case.definition.resolved().mission.target
-    ranges = (
-        t.perigee_altitude_range_nmi,
-        t.apogee_altitude_range_nmi,
-        t.altitude_gd_range_ft,
-        t.flight_path_i_range_deg,
-    )
-    assert all(r is not None for r in ranges)
+    f = results.frame_of(case)
+    ranges = (f.perigee_nmi, f.apogee_nmi, f.altitude_gd_ft, f.flight_path_i_deg)
     return Box(
-        tuple(r[0] for r in ranges if r),
-        tuple(r[1] for r in ranges if r),
+        tuple(r[0] for r in ranges),
+        tuple(r[1] for r in ranges),
         tuple(float(v) for v in case.planet_numbers().vector()),
     )
 

@@ -59,45 +59,35 @@ def _targets() -> ca.Function:
     )
 
 
-def _planet_targets() -> ca.Function:
-    x = ca.SX.sym("x", N_STATE)
-    pv = ca.SX.sym("planet", planet_numbers.N_NUMBERS)
-    planet = PlanetNumbers.symbolic(pv)
-    r, v = x[0:3], x[3:6]
-    radius_mean = 0.5 * (planet.radius_equatorial_ft + planet.radius_polar_ft)  # eq. 3.1
-    per, apo, _, _ = apsides_expr(r, v, planet.mu_ft3_s2, radius_mean)
-    sl, cl, h = geodetic_on(r, planet)
-    return ca.Function(
-        "planet_targets",
-        [x, pv],
-        [ca.vertcat(per / C.FT_PER_NMI, apo / C.FT_PER_NMI, h, _flight_path_deg(r, v, sl, cl))],
-    )
-
-
 ROUND_SCALE_FT = 100.0  # the unit of a e in ROUND_TARGETS [ft]
 
 
-def _round_targets() -> ca.Function:
+def _planet_targets(round_form: bool) -> ca.Function:
+    """PLANET_TARGETS, or with `round_form` ROUND_TARGETS (module docstring)."""
     x = ca.SX.sym("x", N_STATE)
     pv = ca.SX.sym("planet", planet_numbers.N_NUMBERS)
     planet = PlanetNumbers.symbolic(pv)
     r, v = x[0:3], x[3:6]
     mu = planet.mu_ft3_s2
     radius_mean = 0.5 * (planet.radius_equatorial_ft + planet.radius_polar_ft)  # eq. 3.1
-    a = -mu / (2.0 * (0.5 * ca.dot(v, v) - mu / ca.norm_2(r)))
-    hv = ca.cross(r, v)
-    ae_sq = (a * a - a * ca.dot(hv, hv) / mu) / ROUND_SCALE_FT**2
+    per, apo, _, energy = apsides_expr(r, v, mu, radius_mean)
+    if round_form:
+        a = -mu / (2.0 * energy)
+        hv = ca.cross(r, v)
+        orbit = (
+            (a - radius_mean) / C.FT_PER_NMI,
+            (a * a - a * ca.dot(hv, hv) / mu) / ROUND_SCALE_FT**2,
+        )
+    else:
+        orbit = (per / C.FT_PER_NMI, apo / C.FT_PER_NMI)
     sl, cl, h = geodetic_on(r, planet)
-    return ca.Function(
-        "round_targets",
-        [x, pv],
-        [ca.vertcat((a - radius_mean) / C.FT_PER_NMI, ae_sq, h, _flight_path_deg(r, v, sl, cl))],
-    )
+    name = "round_targets" if round_form else "planet_targets"
+    return ca.Function(name, [x, pv], [ca.vertcat(*orbit, h, _flight_path_deg(r, v, sl, cl))])
 
 
 TARGETS = _targets()
-PLANET_TARGETS = _planet_targets()
-ROUND_TARGETS = _round_targets()
+PLANET_TARGETS = _planet_targets(round_form=False)
+ROUND_TARGETS = _planet_targets(round_form=True)
 
 
 @dataclass(frozen=True)

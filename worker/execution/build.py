@@ -16,6 +16,8 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 
 from sim_core.compiled import codegen
+from sim_core.methods.table_limits import box_of
+from sim_core.sim.case import Case
 from worker.execution.methods import METHODS
 
 
@@ -58,6 +60,15 @@ def missing_constant_aero(nlp_forms: Sequence[bool] = (False, True)) -> dict[str
     return {
         name: "constant-aero" for name, key in keys if not codegen.library_path(name, key).exists()
     }
+
+
+def missing_for(case: Case, nlp: bool = True) -> dict[str, str]:
+    """What a case flies on beyond `ascent build`'s libraries and is not cached (library ->
+    trigger): for a constant-aero vehicle the flight model's and, with `nlp`, the NLP's of its
+    box's form; nothing for table aero."""
+    if case.aero_tables() is None:
+        return {}
+    return missing_constant_aero((box_of(case).round,) if nlp else ())
 
 
 OPTIONAL: dict[str, Callable[[], None]] = {"constant-aero": _build_constant_aero}

@@ -44,9 +44,8 @@ from typing import Any
 import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
-from sim_core.methods.table_limits import box_of
 from worker.campaign import CampaignDefinition
-from worker.execution.build import build_all, build_libraries, missing_constant_aero
+from worker.execution.build import build_all, build_libraries, missing_for
 from worker.execution.executors import (
     BROKEN,
     EXECUTOR_GIVE_UP_S,
@@ -198,9 +197,8 @@ class Worker:
         constant-aero vehicle: `build.missing_constant_aero`, once per machine), reporting
         each library."""
         case = nominal_case(d)
-        if case is not None and case.aero_tables() is not None:
-            forms = (box_of(case).round,)
-            build_libraries(missing_constant_aero(forms), self._build_progress)
+        if case is not None:
+            build_libraries(missing_for(case), self._build_progress)
 
     def run(
         self,
