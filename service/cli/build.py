@@ -46,7 +46,7 @@ def cmd_build(args: argparse.Namespace) -> int:
 
     out = build_all(progress, args.jobs)
     if args.constant_aero:
-        out += build_all(progress, args.jobs, ("constant-aero",))
+        out += build_all(progress, args.jobs, ("constant-aero", "constant-aero-pc"))
     failed = [b.name for b in out if b.status != "built"]
     if failed:
         raise UserError(
@@ -78,7 +78,7 @@ def add_build_command(sub: Any) -> None:
     b.add_argument(
         "--constant-aero",
         action="store_true",
-        help="also build open loop's code for constant-aero vehicles (one structure for all of "
-        "them; otherwise built by the first `ascent fly` of one)",
+        help="also build every method's code for constant-aero vehicles (one structure for all "
+        "of them; otherwise built by the first flight of one that needs it)",
     )
     b.set_defaults(func=cmd_build)

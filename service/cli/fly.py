@@ -96,12 +96,12 @@ def _definition_case(args: argparse.Namespace) -> Case | None:
 
 
 def _build_constant_aero(case: Case, method: str) -> None:
-    """Build the code of constant-aero vehicles the flight needs if it is not cached (the
-    flight model; the NLP of the case's box unless open loop flies its given table), saying
-    so, with `ascent build`'s progress lines."""
+    """Build the code of constant-aero vehicles the flight needs if it is not cached
+    (`build.missing_for`; open loop flies its given table), saying so, with `ascent build`'s
+    progress lines."""
     from worker.execution.build import build_libraries, missing_for, progress_line
 
-    todo = missing_for(case, nlp=method != "openloop")
+    todo = missing_for(case, (method,))
     if codegen.compiler() is None or not todo:
         return
     print(

@@ -38,7 +38,7 @@ from sim_core.definition.model import Definition
 from sim_core.models.aero import AeroTableError, load_tables
 
 SECTIONS = ("planet", "vehicle", "mission")
-TOP_KEYS = ("name", "description", *SECTIONS)
+TOP_KEYS = ("name", "description", *SECTIONS, "guidance")  # guidance: optional hints
 SUFFIXES = (".toml", ".json")
 FREE_TEXT = ("name", "description", "fuel_name", "oxidizer_name")  # and every `*_note`
 MAX_REFERENCE_DEPTH = 4
@@ -246,6 +246,7 @@ def _is_tag(part: Any, table: dict[str, Any]) -> bool:
 def canonical(definition: Definition) -> dict[str, Any]:
     """The resolved definition as the digest sees it (free text out, table files by hash)."""
     data = definition.model_dump(mode="json")
+    data.pop("guidance", None)  # hints of how the methods start, not what flies
     return _strip(data)
 
 

@@ -7,6 +7,7 @@ so that a resolved definition states every number that will fly; its digest iden
 
 from pydantic import Field
 
+from sim_core.definition.guidance import Guidance
 from sim_core.definition.mission import Mission
 from sim_core.definition.planet import Planet
 from sim_core.definition.section import Section
@@ -21,6 +22,7 @@ class Definition(Section):
     planet: Planet
     vehicle: Vehicle
     mission: Mission
+    guidance: Guidance = Field(default_factory=Guidance)
 
     def resolved(self) -> "Definition":
         """Every default filled in: what `ascent vehicle show` prints and what flies."""

@@ -40,15 +40,43 @@ def _build_constant_aero() -> None:
         _ = table_nlp.problem(unit_tables(), table_nlp.DEFAULT_STEP_S, round_form).targeter
 
 
+def _build_constant_aero_guided() -> None:
+    """What the closed-loop methods compile for constant-aero vehicles: the pitch-steered
+    flight model (PEG's and the NN's own functions take no aero)."""
+    from sim_core.models.aero import unit_tables
+    from sim_core.sim import flight
+
+    m = flight.pitch_model(unit_tables())
+    _ = m.chunk, m.meco_c, m.outputs, m.step_c
+
+
+def _build_constant_aero_pc() -> None:
+    """What pc and pc-optimal (and the NN's re-target and hand-over) compile for
+    constant-aero vehicles: their inner loops in both target forms (`pc.aim.Aim.round_form`;
+    the aim's numbers are run-time inputs, so the thesis' stands in for any)."""
+    from dataclasses import replace
+
+    from sim_core.methods import pc, pc_optimal
+    from sim_core.methods.pc.aim import aim_of
+    from sim_core.models.aero import unit_tables
+
+    _build_constant_aero_guided()
+    aero = unit_tables()
+    for round_form in (False, True):
+        aim = replace(aim_of(Case()), round_form=round_form)
+        pc.inner_loop(aero, aim)
+        pc_optimal.optimal_inner_loop(aero, aim)
+
+
 CONSTANT_AERO_LIBRARIES = ("chunk_table", "meco_table", "outputs_table")
 """The flight model's libraries `_build_constant_aero` compiles (keyed by the digest; the
 NLP's are `table_nlp.LIBRARIES`)."""
 
 
 def missing_constant_aero(nlp_forms: Sequence[bool] = (False, True)) -> dict[str, str]:
-    """The constant-aero libraries not cached (library -> trigger): the flight model's and
-    the NLP's of `nlp_forms` (`table_nlp.TableProblem.round_form`), found without
-    constructing the model or the NLP."""
+    """The constant-aero libraries of open loop and optimize not cached (library -> trigger):
+    the flight model's and the NLP's of `nlp_forms` (`table_nlp.TableProblem.round_form`),
+    found without constructing the model or the NLP."""
     from sim_core.methods import table_nlp
     from sim_core.models.aero import unit_tables
 
@@ -62,18 +90,35 @@ def missing_constant_aero(nlp_forms: Sequence[bool] = (False, True)) -> dict[str
     }
 
 
-def missing_for(case: Case, nlp: bool = True) -> dict[str, str]:
-    """What a case flies on beyond `ascent build`'s libraries and is not cached (library ->
-    trigger): for a constant-aero vehicle the flight model's and, with `nlp`, the NLP's of its
-    box's form; nothing for table aero."""
+PC_METHODS = ("pc", "pc-optimal", "nn")  # the methods that fly pc's inner loops
+# the methods that solve the definition's nominal optimum (optimize's NLP): their first
+# guesses come from it (`pc.aim`, peg-delayed's alpha table)
+NLP_METHODS = ("optimize", *PC_METHODS, "peg-delayed")
+
+
+def missing_for(case: Case, methods: Sequence[str] = ("optimize",)) -> dict[str, str]:
+    """What a case flies on with `methods` beyond `ascent build`'s libraries and is not cached
+    (library -> trigger): for a constant-aero vehicle open loop's flight model, optimize's NLP
+    of its box's form (`NLP_METHODS`), the closed-loop methods' flight model and pc's inner
+    loops (`PC_METHODS`); nothing for table aero."""
     if case.aero_tables() is None:
         return {}
-    return missing_constant_aero((box_of(case).round,) if nlp else ())
+    nlp = (box_of(case).round,) if set(methods) & set(NLP_METHODS) else ()
+    todo = missing_constant_aero(nlp)
+    closed = [m for m in methods if m not in ("openloop", "optimize")]
+    if closed:
+        trigger = "constant-aero-pc" if set(closed) & set(PC_METHODS) else "constant-aero-guided"
+        todo |= probe((trigger,))
+    return todo
 
 
-OPTIONAL: dict[str, Callable[[], None]] = {"constant-aero": _build_constant_aero}
-"""Builds made only when asked (`ascent build --constant-aero`, or `ascent fly` of a vehicle
-that needs one): most installs never fly them, and each costs minutes."""
+OPTIONAL: dict[str, Callable[[], None]] = {
+    "constant-aero": _build_constant_aero,
+    "constant-aero-guided": _build_constant_aero_guided,
+    "constant-aero-pc": _build_constant_aero_pc,
+}
+"""Builds made only when asked (`ascent build --constant-aero`, or the first flight of a
+vehicle that needs one): most installs never fly them, and each costs minutes."""
 
 
 @dataclass(frozen=True)

@@ -194,11 +194,12 @@ class Worker:
 
     def _prepare_definition_code(self, d: CampaignDefinition) -> None:
         """Build what the campaign's definition flies beyond `ascent build`'s libraries (a
-        constant-aero vehicle: `build.missing_constant_aero`, once per machine), reporting
-        each library."""
+        constant-aero vehicle: `build.missing_for` its methods, once per machine), reporting
+        each library. A campaign's open loop flies the definition's nominal optimum."""
         case = nominal_case(d)
         if case is not None:
-            build_libraries(missing_for(case), self._build_progress)
+            methods = [*d.methods, *(("optimize",) if "openloop" in d.methods else ())]
+            build_libraries(missing_for(case, methods), self._build_progress)
 
     def run(
         self,

@@ -71,6 +71,7 @@ from sim_core.compiled import codegen
 from sim_core.methods import pc, pc_optimal
 from sim_core.methods.nn.model import NNModel, load_model
 from sim_core.methods.nn.training_set import GUIDANCE_INTERVAL_S, SWITCH_TIME_TO_GO_S
+from sim_core.methods.pc.aim import Aim, aim_of
 from sim_core.methods.pc.sequence import Z_SCALE
 from sim_core.models import constants as C
 from sim_core.models.aero import AeroTables
@@ -179,8 +180,9 @@ def fly_nn(
     """Fly `case` with NN guidance -> FlightResult `method` (module docstring)."""
     if not (np.isfinite(step_s) and 0.01 <= step_s <= 10.0):
         raise ValueError("step_s: must be within 0.01..10 s")
+    aim = aim_of(case, aero)  # the mission of pc's inner loop (re-target, hand-over)
     if options.retarget or options.domain_guard:
-        pc.nominal_solution(aero)  # inner loop built once per process (not timed)
+        pc.nominal_solution(aero, aim)  # inner loop built once per process (not timed)
     t_start = time.perf_counter()
     p_true = flight.split_parameters(case.parameters())
     nets = model.nets
@@ -244,7 +246,7 @@ def fly_nn(
             log.append(entry)
             handover_s = t
             try:
-                end = _hand_over(x, pitch * C.DEG, p_true, step_s, aero, segments, log)
+                end = _hand_over(x, pitch * C.DEG, p_true, step_s, aero, aim, segments, log)
             except GuidanceFailed as exc:
                 to = entry.get("handover_to", "pc")
                 raise GuidanceFailed(
@@ -264,7 +266,7 @@ def fly_nn(
                 if held is None
                 else (held[0].pitch_rad, held[0].duration_s - (t - held[1]))
             )
-            rt = retarget(x, warm[0], warm[1], aero)
+            rt = retarget(x, warm[0], warm[1], aero, aim)
             entry["retarget_iterations"] = rt.iterations
             if rt.ok:
                 held = (rt, t)
@@ -327,13 +329,18 @@ class Retarget:
 
 
 def retarget(
-    x: np.ndarray, pitch_rad: float, duration_s: float, aero: AeroTables | None = None
+    x: np.ndarray,
+    pitch_rad: float,
+    duration_s: float,
+    aero: AeroTables | None = None,
+    aim: Aim | None = None,
 ) -> Retarget:
     """Closing re-target from x on pc's inner loop (nominal models, exact Jacobians): pc's
     damped Newton on (pitch, burn time) for the middles of the perigee and apogee ranges, the
     pitch held to MECO (the thesis' final-pitch segment). The geodetic altitude and the
-    flight path angle are left free and checked against eq. 4.9 by the caller."""
-    il = pc.inner_loop(aero)
+    flight path angle are left free and checked against eq. 4.9 by the caller. `aim`: the
+    mission (default: the thesis')."""
+    il = pc.inner_loop(aero, aim)
     zs = Z_SCALE
 
     def system(u: np.ndarray) -> tuple[pc.Evaluation, np.ndarray, np.ndarray]:
@@ -367,6 +374,7 @@ def _hand_over(
     p_true: tuple[ca.DM, ca.DM],
     step_s: float,
     aero: AeroTables | None,
+    aim: Aim,
     segments: list[Segment],
     log: list[dict[str, Any]],
 ) -> str:
@@ -380,9 +388,9 @@ def _hand_over(
     "pc-optimal" or "pc"), how its first solve went ("handover_solve") and, for pc, what the
     re-plan found ("replan"). -> the end reason."""
     t = float(x[7])
-    dtg = pc.guidance_interval(t)
-    il = pc_optimal.optimal_inner_loop(aero)
-    law = pc_optimal.shift_law(pc_optimal.nominal_law(aero), t + dtg)
+    dtg = pc.guidance_interval(t, aim)
+    il = pc_optimal.optimal_inner_loop(aero, aim)
+    law = pc_optimal.shift_law(pc_optimal.nominal_law(aero, aim), t + dtg)
     res, recoveries = pc_optimal.optimize_interval(il, x, theta_rad, theta_rad, dtg, law, False)
     entry = log[-1]
     entry["handover_solve"] = {"status": res.status, "iterations": res.iterations} | (
@@ -391,13 +399,14 @@ def _hand_over(
     if res.converged:
         entry["handover_to"] = "pc-optimal"
         states, entries, end = pc_optimal.pco_loop(
-            x, (theta_rad, theta_rad, dtg), res.law, p_true, step_s, aero
+            x, (theta_rad, theta_rad, dtg), res.law, p_true, step_s, aero, aim=aim
         )
     else:
         entry["handover_to"] = "pc"
-        nom = pc.nominal_solution(aero)
-        z, entry["replan"] = pc.replan(x, theta_rad, dtg, _advanced(nom.z, t + dtg, dtg), aero)
-        states, entries, end = pc.pc_loop(x, theta_rad, z, nom.c4_fps, p_true, step_s, aero)
+        nom = pc.nominal_solution(aero, aim)
+        z0 = _advanced(nom.z, t + dtg, dtg)
+        z, entry["replan"] = pc.replan(x, theta_rad, dtg, z0, aero, aim)
+        states, entries, end = pc.pc_loop(x, theta_rad, z, nom.c4_fps, p_true, step_s, aero, aim)
     segments.extend(states)
     log.extend(entries)
     return end

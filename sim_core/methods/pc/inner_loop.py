@@ -1,8 +1,10 @@
 """The predictor-corrector's inner loop, the "guidance computer" (thesis 4.2.1): prediction
 of the event sequence (`sequence`) and its targeting.
 
-NOMINAL models only (100% thrust and aero, US76, no wind), baked into the compiled functions
-as constants, so the inner loop cannot see the case's true conditions.
+NOMINAL models only (100% thrust and aero, the planet's nominal atmosphere, no wind): the
+nominal case of the mission (`aim.Aim`), a run-time input of the compiled functions that the
+caller never sets to the case's true conditions. One build serves every definition of the same
+aero structure and target form (`Aim.round_form`).
 
 Targeting: the flight path angle range (0.05-60 deg) is an inequality, and with the apsides
 and altitude fixed the MECO flight path angle is determined (the radius fixes it on the
@@ -33,6 +35,7 @@ import numpy as np
 
 from sim_core.compiled import codegen
 from sim_core.methods.ipopt_options import ipopt_options
+from sim_core.methods.pc.aim import Aim, aim_of
 from sim_core.methods.pc.sequence import (
     ARMIJO,
     CONVERGED_STATUSES,
@@ -46,13 +49,9 @@ from sim_core.methods.pc.sequence import (
     N_Z,
     NEWTON_MAX_ITERATIONS,
     NEWTON_TOLERANCE,
-    NOMINAL_GUESS,
     PITCH_BOUND_DEG,
     PITCH_LIMITS_DEG,
-    RESIDUAL_SCALE,
     T3_MIN_S,
-    TARGET_VALUES,
-    TIME_MAX_S,
     W_SCALE_LB,
     WEIGHT,
     Z_SCALE,
@@ -60,7 +59,9 @@ from sim_core.methods.pc.sequence import (
 from sim_core.models import constants as C
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables
-from sim_core.models.dynamics import ALTITUDE, N_SCALARS, N_STATE, atmosphere_at
+from sim_core.models.atmosphere import profile
+from sim_core.models.dynamics import ALTITUDE, N_SCALARS, N_STATE, PLANET, atmosphere_at
+from sim_core.models.planet_numbers import PlanetNumbers
 from sim_core.sim import flight
 from sim_core.sim.case import Case
 from sim_core.sim.closed_loop import GuidanceFailed
@@ -87,20 +88,27 @@ class Evaluation:
 
 
 class InnerLoop:
-    """The guidance computer's compiled functions, nominal models baked in (thesis 4.2.1).
+    """The guidance computer's compiled functions (thesis 4.2.1), on the nominal models and
+    targets of `aim`.
 
-    predict(x, theta0, dtg, z) -> states at every RK4 node (8 x (1 + N_SEG1+N_SEG2+N_SEG3));
-    evaluate(x, theta0, dtg, z) -> (TARGETS(x_end), d TARGETS[:3] / dz, x_end, energy after
-    segment 2, minimum altitude). z = (c1 [rad], c2 [s], c3 [rad], t3 [s]).
+    predict(x, theta0, dtg, z, mult, atm) -> states at every RK4 node (8 x (1 + N_SEG1 +
+    N_SEG2 + N_SEG3)); evaluate(x, theta0, dtg, z, mult, atm) -> (the four targets of
+    x_end, their first three's d / dz, x_end, energy after segment 2 and at the end,
+    minimum altitude). z = (c1 [rad], c2 [s], c3 [rad], t3 [s]); (mult, atm) the nominal
+    case's parameters (`flight.split_parameters`).
     """
 
-    def __init__(self, aero: AeroTables | None) -> None:
+    def __init__(self, aero: AeroTables | None, aim: Aim) -> None:
         self.model = flight.pitch_model(aero)
-        key = self.model.key  # with sim_core's code, what determines the compiled functions
+        self.aim = aim
+        self.nominal = (ca.DM(aim.scalars), ca.DM(aim.tables))
+        self.values, self.scale = np.array(aim.values), np.array(aim.scale)
+        # with sim_core's code, what determines the compiled functions
+        key = self.model.key + (" round" if aim.round_form else "")
         self.predict = codegen.compiled_function("pc_predict", self._predict_fn, key)
         self.evaluate = codegen.compiled_function("pc_evaluate", self._evaluate_fn, key)
         opts = ipopt_options(IPOPT_MAX_ITERATIONS, NEWTON_TOLERANCE)
-        # IPOPT on the scaled controls u = z / Z_SCALE; p = (x, theta0, dtg, u_ref)
+        # IPOPT on the scaled controls u = z / Z_SCALE; p = `nlp_parameters`
         self.feasibility, _ = codegen.compiled_nlpsol(
             "pc_feasibility", self._feasibility_nlp, opts, key, lambda: self._feasibility_nlp(True)
         )
@@ -109,11 +117,10 @@ class InnerLoop:
         )
         self._last: tuple[bytes, Evaluation] | None = None  # eval's last (inputs, prediction)
 
-    @staticmethod
-    def _nominal() -> tuple[ca.DM, ca.DM]:
-        """The guidance computer's knowledge: nominal models only."""
-        nominal = Case().parameters()
-        return ca.DM(nominal[:N_SCALARS]), ca.DM(nominal[N_SCALARS:].tolist())
+    def _aimed(self, x: Any, mult: Any) -> Any:
+        """The four targets of a state on the nominal planet, in the aim's form."""
+        aim = targets.ROUND_TARGETS if self.aim.round_form else targets.PLANET_TARGETS
+        return aim(x, mult[PLANET])
 
     def _graph(self) -> tuple[list[Any], list[str], list[Any], Any, Any]:
         """(args, names, RK4 nodes, state after segment 2, end state) from symbols."""
@@ -121,9 +128,12 @@ class InnerLoop:
         theta0 = ca.MX.sym("theta0")
         dtg = ca.MX.sym("dtg")
         z = ca.MX.sym("z", N_Z)
+        mult = ca.MX.sym("mult", N_SCALARS)
+        atm = ca.MX.sym("atm", profile.N_PARAMETERS)
         nodes: list[Any] = [x0]
-        x2, x3 = self._sequence(x0, theta0, dtg, z, *self._nominal(), nodes)
-        return [x0, theta0, dtg, z], ["x", "theta0", "dtg", "z"], nodes, x2, x3
+        x2, x3 = self._sequence(x0, theta0, dtg, z, mult, atm, nodes)
+        args = [x0, theta0, dtg, z, mult, atm]
+        return args, ["x", "theta0", "dtg", "z", "mult", "atm"], nodes, x2, x3
 
     def _predict_fn(self) -> ca.Function:
         args, names, nodes, _, _ = self._graph()
@@ -131,11 +141,13 @@ class InnerLoop:
 
     def _evaluate_fn(self) -> ca.Function:
         args, names, nodes, x2, x3 = self._graph()
-        g = targets.TARGETS(x3)
+        mult = args[4]
+        g = self._aimed(x3, mult)
         alt_min = ca.mmin(ca.vertcat(*[ALTITUDE(n) for n in nodes]))
+        mu = PlanetNumbers.symbolic(mult[PLANET]).mu_ft3_s2
 
         def energy(xx: Any) -> Any:
-            return 0.5 * ca.dot(xx[3:6], xx[3:6]) - C.MU_FT3_S2 / ca.norm_2(xx[0:3])
+            return 0.5 * ca.dot(xx[3:6], xx[3:6]) - mu / ca.norm_2(xx[0:3])
 
         return ca.Function(
             "pc_evaluate",
@@ -148,15 +160,24 @@ class InnerLoop:
     def _residual(self, step_function: bool = False) -> tuple[Any, Any, Any, Any]:
         """(u, p, scaled residual, end state) of the sequence in the scaled controls."""
         u = ca.MX.sym("u", N_Z)
-        p = ca.MX.sym("p", N_STATE + 2 + N_Z)
+        p = ca.MX.sym("p", N_P)
         x0, theta0, dtg = p[:N_STATE], p[N_STATE], p[N_STATE + 1]
-        _, xe = self._sequence(x0, theta0, dtg, u * Z_SCALE, *self._nominal(), [], step_function)
-        res = (targets.TARGETS(xe)[:N_TARGETED] - TARGET_VALUES) / RESIDUAL_SCALE
+        values, scale = p[_VALUES], p[_SCALE]
+        mult, atm = p[_MULT], p[_MULT.stop :]
+        _, xe = self._sequence(x0, theta0, dtg, u * Z_SCALE, mult, atm, [], step_function)
+        res = (self._aimed(xe, mult)[:N_TARGETED] - values) / scale
         return u, p, res, xe
+
+    def nlp_parameters(
+        self, x: np.ndarray, theta0: float, dtg: float, u_ref: np.ndarray
+    ) -> np.ndarray:
+        """The NLPs' parameters: (x, theta0, dtg, u_ref, target values, scales, mult, atm)."""
+        a = self.aim
+        return np.r_[x, theta0, dtg, u_ref, a.values, a.scale, a.scalars, a.tables]
 
     def _feasibility_nlp(self, step_function: bool = False) -> dict[str, Any]:
         u, p, res, _ = self._residual(step_function)
-        return {"x": u, "p": p, "f": ca.sumsqr(u - p[N_STATE + 2 :]), "g": res}
+        return {"x": u, "p": p, "f": ca.sumsqr(u - p[_U_REF]), "g": res}
 
     def _optimal_nlp(self, step_function: bool = False) -> dict[str, Any]:
         u, p, res, xe = self._residual(step_function)
@@ -199,10 +220,10 @@ class InnerLoop:
         key = np.r_[x, theta0, dtg, z].tobytes()
         if self._last is not None and self._last[0] == key:
             return self._last[1]
-        g, jac, xe, e2, e3, hmin = self.evaluate(x, theta0, dtg, z)
+        g, jac, xe, e2, e3, hmin = self.evaluate(x, theta0, dtg, z, *self.nominal)
         g = np.asarray(g).ravel()
-        r = (g[:N_TARGETED] - TARGET_VALUES) / RESIDUAL_SCALE
-        j = np.asarray(jac) * Z_SCALE[None, :] / RESIDUAL_SCALE[:, None]
+        r = (g[:N_TARGETED] - self.values) / self.scale
+        j = np.asarray(jac) * Z_SCALE[None, :] / self.scale[:, None]
         xe = np.asarray(xe).ravel()
         for a in (g, r, j, xe):
             a.setflags(write=False)  # shared by the callers of a repeated prediction
@@ -211,18 +232,36 @@ class InnerLoop:
         return ev
 
 
+# the NLPs' parameter layout (`InnerLoop.nlp_parameters`)
+_U_REF = slice(N_STATE + 2, N_STATE + 2 + N_Z)
+_VALUES = slice(_U_REF.stop, _U_REF.stop + N_TARGETED)
+_SCALE = slice(_VALUES.stop, _VALUES.stop + N_TARGETED)
+_MULT = slice(_SCALE.stop, _SCALE.stop + N_SCALARS)
+N_P = _MULT.stop + profile.N_PARAMETERS
+
+
+def inner_loop(aero: AeroTables | None = None, aim: Aim | None = None) -> InnerLoop:
+    """The inner loop on `aim` (default: the thesis'), built once per process."""
+    return _inner_loop(aero, aim or aim_of(Case(), aero))
+
+
 @cache
-def inner_loop(aero: AeroTables | None = None) -> InnerLoop:
-    """The inner loop's compiled functions, built once per process."""
-    return InnerLoop(aero)
+def _inner_loop(aero: AeroTables | None, aim: Aim) -> InnerLoop:
+    return InnerLoop(aero, aim)
 
 
 def predict_states(
-    x: np.ndarray, theta0_rad: float, dtg_s: float, z: np.ndarray, aero: AeroTables | None = None
+    x: np.ndarray,
+    theta0_rad: float,
+    dtg_s: float,
+    z: np.ndarray,
+    aero: AeroTables | None = None,
+    aim: Aim | None = None,
 ) -> np.ndarray:
     """The inner loop's predicted trajectory (n, 8) from x: theta0 for dtg, c1 for c2, c3 for
     t3 (z = (c1 [rad], c2 [s], c3 [rad], t3 [s])), on nominal models only."""
-    return np.asarray(inner_loop(aero).predict(x, theta0_rad, dtg_s, z)).T
+    il = inner_loop(aero, aim)
+    return np.asarray(il.predict(x, theta0_rad, dtg_s, z, *il.nominal)).T
 
 
 @dataclass
@@ -268,16 +307,16 @@ class Bounds:
         return np.minimum(np.maximum(z, self.lo), self.hi)
 
 
-def default_bounds(z_warm: np.ndarray, dtg_s: float) -> Bounds:
+def default_bounds(z_warm: np.ndarray, dtg_s: float, time_max_s: float) -> Bounds:
     """Thesis 4.2.1: pitch +-PITCH_BOUND_DEG about the warm start, c2 from one interval to the
-    time-to-go minus one interval, t3 at least T3_MIN_S."""
+    time-to-go minus one interval, t3 at least T3_MIN_S, each time at most time_max_s."""
     lim_lo, lim_hi = (a * C.DEG for a in PITCH_LIMITS_DEG)
     b = PITCH_BOUND_DEG * C.DEG
     rest = float(z_warm[1] + z_warm[3])  # time-to-go after the current interval
     c2_lo = min(dtg_s, 0.5 * rest)  # near the end the two segments share what is left
     c2_hi = max(rest - dtg_s, c2_lo)
     lo = np.array([max(z_warm[0] - b, lim_lo), c2_lo, max(z_warm[2] - b, lim_lo), T3_MIN_S])
-    hi = np.array([min(z_warm[0] + b, lim_hi), c2_hi, min(z_warm[2] + b, lim_hi), TIME_MAX_S])
+    hi = np.array([min(z_warm[0] + b, lim_hi), c2_hi, min(z_warm[2] + b, lim_hi), time_max_s])
     return Bounds(lo, hi)
 
 
@@ -362,6 +401,7 @@ class IpoptResult(NamedTuple):
 
 
 def ipopt(
+    il: InnerLoop,
     solver: ca.Function,
     x: np.ndarray,
     theta0: float,
@@ -369,11 +409,12 @@ def ipopt(
     z0: np.ndarray,
     bounds: Bounds,
 ) -> IpoptResult:
-    """IPOPT on the scaled controls (feasibility: closest to z0; or maximum weight)."""
+    """IPOPT on the scaled controls (feasibility: closest to z0; or maximum weight), `solver`
+    one of il's NLPs."""
     u0 = bounds.clip(z0) / Z_SCALE
     sol = solver(
         x0=u0,
-        p=np.r_[x, theta0, dtg, u0],
+        p=il.nlp_parameters(x, theta0, dtg, u0),
         lbx=bounds.lo / Z_SCALE,
         ubx=bounds.hi / Z_SCALE,
         lbg=-IPOPT_TOLERANCE,
@@ -385,32 +426,37 @@ def ipopt(
     return IpoptResult(status in CONVERGED_STATUSES, z, int(st["iter_count"]), status)
 
 
-def rejection(ev: Evaluation) -> str:
+def rejection(ev: Evaluation, aim: Aim) -> str:
     """'' if a converged prediction is acceptable, else why not (FPA check, bound orbit)."""
     if ev.energy_end >= 0.0:
         return "hyperbolic orbit"
-    if ev.g[3] < C.TARGET_FLIGHT_PATH_I_DEG[0]:
+    if ev.g[3] < aim.flight_path_min_deg:
         return f"flight path angle {ev.g[3]:.3f} deg below the eq. 4.9 range"
     return ""
 
 
-def wide_bounds() -> Bounds:
-    """The absolute limits of z: PITCH_LIMITS_DEG on both pitches, T3_MIN_S..TIME_MAX_S on both
+def wide_bounds(time_max_s: float) -> Bounds:
+    """The absolute limits of z: PITCH_LIMITS_DEG on both pitches, T3_MIN_S..time_max_s on both
     times (the nominal optimum's and a re-plan's search space)."""
     lo, hi = (a * C.DEG for a in PITCH_LIMITS_DEG)
     return Bounds(
-        np.array([lo, T3_MIN_S, lo, T3_MIN_S]), np.array([hi, TIME_MAX_S, hi, TIME_MAX_S])
+        np.array([lo, T3_MIN_S, lo, T3_MIN_S]), np.array([hi, time_max_s, hi, time_max_s])
     )
 
 
-@cache
-def nominal_solution(aero: AeroTables | None = None) -> Solution:
+def nominal_solution(aero: AeroTables | None = None, aim: Aim | None = None) -> Solution:
     """The optimum of the event sequence from the nominal initial state (thesis 4.2.1: the
     first initial guesses), maximum injected weight with the targets met; solved once."""
-    il = inner_loop(aero)
-    x0 = Case().initial_state()
-    opt = ipopt(il.optimal, x0, 0.0, 0.0, np.array(NOMINAL_GUESS), wide_bounds())
+    return _nominal_solution(aero, aim or aim_of(Case(), aero))
+
+
+@cache
+def _nominal_solution(aero: AeroTables | None, aim: Aim) -> Solution:
+    il = inner_loop(aero, aim)
+    x0 = np.array(aim.start)
+    bounds = wide_bounds(aim.time_max_s)
+    opt = ipopt(il, il.optimal, x0, 0.0, 0.0, np.array(aim.nominal_guess), bounds)
     ev = il.eval(x0, 0.0, 0.0, opt.z)
-    if not opt.converged or rejection(ev):
-        raise GuidanceFailed(f"nominal inner-loop optimum: {opt.status} {rejection(ev)}")
+    if not opt.converged or rejection(ev, aim):
+        raise GuidanceFailed(f"nominal inner-loop optimum: {opt.status} {rejection(ev, aim)}")
     return solution(ev, opt.z, 0.0, opt.iterations, "ipopt optimum", [])

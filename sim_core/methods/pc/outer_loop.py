@@ -3,7 +3,7 @@ flown between guidance solves, and the flight result.
 
 The case's true multipliers and atmosphere (`case.parameters()`), the pitch-steered flight
 model, RK4 at `step_s`, one guidance interval (GUIDANCE_INTERVAL_EARLY_S before
-INTERVAL_SWITCH_TIME_S, then GUIDANCE_INTERVAL_LATE_S) at the current pitch command, so the
+the aim's switch time, then GUIDANCE_INTERVAL_LATE_S) at the current pitch command, so the
 inner loop's computation is modelled as one interval of latency, as in the thesis.
 
 Warm starts (thesis 4.2.1): the previous interval's solution shifted by one interval
@@ -27,6 +27,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from sim_core.methods.pc.aim import Aim, aim_of
 from sim_core.methods.pc.inner_loop import nominal_solution
 from sim_core.methods.pc.recovery import solve_interval
 from sim_core.methods.pc.sequence import (
@@ -70,12 +71,13 @@ def fly_pc(case: Case, step_s: float = 1.0, aero: AeroTables | None = None) -> r
     """
     if not (np.isfinite(step_s) and 0.01 <= step_s <= 10.0):
         raise ValueError("step_s: must be within 0.01..10 s")
-    nom = nominal_solution(aero)  # built once per process; not in wall_time_s
+    aim = aim_of(case, aero)  # the mission's nominal models and targets
+    nom = nominal_solution(aero, aim)  # built once per process; not in wall_time_s
     t_start = time.perf_counter()
     p_true = flight.split_parameters(case.parameters())  # the "actual" vehicle (outer loop)
-    z_warm, _ = shift_warm_start(nom.z, guidance_interval(0.0))
+    z_warm, _ = shift_warm_start(nom.z, guidance_interval(0.0, aim))
     segments, log, end = pc_loop(
-        case.initial_state(), float(nom.z[0]), z_warm, nom.c4_fps, p_true, step_s, aero
+        case.initial_state(), float(nom.z[0]), z_warm, nom.c4_fps, p_true, step_s, aero, aim
     )
     x = segments[-1][0][-1]
     if end != "meco":
@@ -91,19 +93,22 @@ def pc_loop(
     p_true: tuple[ca.DM, ca.DM],
     step_s: float,
     aero: AeroTables | None,
+    aim: Aim | None = None,
 ) -> tuple[list[Segment], list[dict[str, Any]], str]:
     """The guidance loop of `fly_pc` from state x: theta [rad] is flown during the first
     interval, z_warm warm-starts its solve, c4 [ft/s] is the MECO velocity until a solution
-    gives one. -> (outer-loop segments (states, pitch), guidance history, end reason)."""
+    gives one; `aim` the mission (default: the thesis'). -> (outer-loop segments (states,
+    pitch), guidance history, end reason)."""
+    aim = aim or aim_of(Case(), aero)
     segments: list[Segment] = []
     log: list[dict[str, Any]] = []
     failed = 0
     end = ""
     for _ in range(MAX_INTERVALS):
         t = float(x[7])
-        dtg = guidance_interval(t)
+        dtg = guidance_interval(t, aim)
         t0 = time.perf_counter()
-        sol = solve_interval(x, theta, dtg, z_warm, aero)
+        sol = solve_interval(x, theta, dtg, z_warm, aero, aim)
         entry: dict[str, Any] = {
             "time_s": t,
             "state": x.tolist(),
@@ -152,7 +157,7 @@ def pc_loop(
         if end:
             break
         theta = float(z[0])
-        z_warm, note = shift_warm_start(z, guidance_interval(float(x[7])))
+        z_warm, note = shift_warm_start(z, guidance_interval(float(x[7]), aim))
         if note:
             entry["recoveries"].append(note)
     else:

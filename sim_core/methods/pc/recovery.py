@@ -3,7 +3,7 @@ guidance interval that applies them (`solve_interval`); each recovery is logged.
 
 Checks on the guess, before each solve: third event not reached (energy after segment 2
 already above the target orbit's) -> shorter c2 guess; all mass burned -> shorter t3 guess;
-hyperbolic orbit -> lower pitch guesses; altitude floor (INNER_ALTITUDE_FLOOR_FT, or the
+hyperbolic orbit -> lower pitch guesses; altitude floor (the aim's, or the
 start's altitude if lower: the prediction begins at the current state) -> raise the upper
 pitch bound; a NaN prediction -> pitch guesses reset to the nominal solution's.
 
@@ -24,6 +24,7 @@ Angles [rad] inside, [deg] in the constants' names; times [s]; altitudes [ft].
 
 import numpy as np
 
+from sim_core.methods.pc.aim import Aim
 from sim_core.methods.pc.inner_loop import (
     Bounds,
     Evaluation,
@@ -42,14 +43,12 @@ from sim_core.methods.pc.sequence import (
     C2_SHORTEN_FACTOR,
     DESCENDING_C3_RAISE_DEG,
     HYPERBOLIC_PITCH_DROP_DEG,
-    INNER_ALTITUDE_FLOOR_FT,
     MAX_RECOVERIES,
     NEWTON_TOLERANCE,
     PITCH_BOUND_DEG,
     PITCH_BOUND_RAISE_DEG,
     PITCH_LIMITS_DEG,
     T3_MIN_S,
-    TARGET_ENERGY,
     WEIGHT,
 )
 from sim_core.models import constants as C
@@ -60,12 +59,12 @@ from sim_core.models.dynamics import ALTITUDE
 REPLAN_PITCHES_DEG = ((0.0, 0.0), (20.0, 0.0), (0.0, 20.0))
 
 
-def descending(ev: Evaluation) -> bool:
+def descending(ev: Evaluation, aim: Aim) -> bool:
     """The targets met on the descending branch: with the apsides and altitude fixed the MECO
     flight path angle is +-gamma (`inner_loop` docstring); negative, the vehicle climbed above
     the target altitude and dives back to it. IPOPT's feasibility fallback ignores the angle
     too, so only a guess on the other side of the fold between the branches helps."""
-    return ev.energy_end < 0.0 and ev.g[3] < C.TARGET_FLIGHT_PATH_I_DEG[0]
+    return ev.energy_end < 0.0 and ev.g[3] < aim.flight_path_min_deg
 
 
 def toward_ascending(z: np.ndarray, bounds: Bounds) -> np.ndarray:
@@ -90,16 +89,16 @@ def guess_check(
 ) -> tuple[str, np.ndarray]:
     """Recovery checks on the prediction of a guess (thesis fig. 4.6) -> (recovery or '', the
     corrected guess); may raise the upper pitch bounds in place."""
-    ev = il.eval(x, theta0, dtg, z)
+    ev, aim = il.eval(x, theta0, dtg, z), il.aim
     if not ev.finite:
         return "nan prediction: pitch guesses reset to the nominal solution's", np.array(
             [nominal_z[0], z[1], nominal_z[2], z[3]]
         )
-    if ev.energy_seg2 > TARGET_ENERGY:
+    if ev.energy_seg2 > aim.target_energy_ft2_s2:
         z_new = z.copy()
         z_new[1] *= C2_SHORTEN_FACTOR
         return "third event not reached: shorter c2 guess", z_new
-    if ev.x_end[WEIGHT] <= C.WEIGHT_FLOOR_LB:
+    if ev.x_end[WEIGHT] <= aim.weight_floor_lb:
         z_new = z.copy()
         z_new[3] *= C2_SHORTEN_FACTOR
         return "all mass burned: shorter t3 guess", z_new
@@ -107,7 +106,7 @@ def guess_check(
         drop = HYPERBOLIC_PITCH_DROP_DEG * C.DEG
         return "hyperbolic orbit: lower pitch guesses", z - np.array([drop, 0.0, drop, 0.0])
     # the floor, or the start if lower (a 4-sigma low start at 95,000 ft is no descent)
-    if ev.altitude_min_ft < min(INNER_ALTITUDE_FLOOR_FT, float(ALTITUDE(x))):
+    if ev.altitude_min_ft < min(aim.altitude_floor_ft, float(ALTITUDE(x))):
         raise_rad = PITCH_BOUND_RAISE_DEG * C.DEG
         bounds.hi[[0, 2]] = np.minimum(bounds.hi[[0, 2]] + raise_rad, PITCH_LIMITS_DEG[1] * C.DEG)
         z_new = z.copy()
@@ -122,14 +121,17 @@ def solve_interval(
     dtg_s: float,
     z_warm: np.ndarray,
     aero: AeroTables | None = None,
+    aim: Aim | None = None,
 ) -> Solution:
     """The inner loop of one guidance interval (thesis 4.2.1, fig. 4.6): recovery checks on
     the guess, Newton, IPOPT fallback; after a failure, bound recoveries and a retry, up to
-    MAX_RECOVERIES corrections in all. Every correction is listed in `recoveries`."""
-    il = inner_loop(aero)
-    nominal_z = nominal_solution(aero).z
+    MAX_RECOVERIES corrections in all. Every correction is listed in `recoveries`. `aim`:
+    the mission (default: the thesis')."""
+    il = inner_loop(aero, aim)
+    aim = il.aim
+    nominal_z = nominal_solution(aero, aim).z
     z_guess = np.array(z_warm, dtype=float)
-    bounds = default_bounds(z_guess, dtg_s)
+    bounds = default_bounds(z_guess, dtg_s, aim.time_max_s)
     recoveries: list[str] = []
     iterations = 0
     reason = ""
@@ -149,25 +151,25 @@ def solve_interval(
         nt = newton(il, x, theta0_rad, dtg_s, z_guess, bounds)
         z, ev = nt.z, nt.evaluation
         iterations += nt.iterations
-        if nt.converged and not rejection(ev):
+        if nt.converged and not rejection(ev, aim):
             return solution(ev, z, dtg_s, iterations, "newton", recoveries)
-        if nt.converged and descending(ev):
+        if nt.converged and descending(ev, aim):
             z_guess = toward_ascending(z_guess, bounds)
-            recoveries.append(f"{rejection(ev)}: descending branch -> higher c3 guess")
+            recoveries.append(f"{rejection(ev, aim)}: descending branch -> higher c3 guess")
             continue
-        fb = ipopt(il.feasibility, x, theta0_rad, dtg_s, z_guess, bounds)
+        fb = ipopt(il, il.feasibility, x, theta0_rad, dtg_s, z_guess, bounds)
         iterations += fb.iterations
         ev_i = il.eval(x, theta0_rad, dtg_s, fb.z)
         if (
             fb.converged
             and ev_i.finite
             and np.max(np.abs(ev_i.r)) < NEWTON_TOLERANCE
-            and not rejection(ev_i)
+            and not rejection(ev_i, aim)
         ):
             return solution(ev_i, fb.z, dtg_s, iterations, "ipopt", recoveries)
         if ev_i.finite:
             z, ev = fb.z, ev_i
-        reason = f"newton: {nt.note or rejection(ev)}; ipopt: {fb.status}"
+        reason = f"newton: {nt.note or rejection(ev, aim)}; ipopt: {fb.status}"
         widen = PITCH_BOUND_RAISE_DEG * C.DEG
         if np.any(np.isclose(z[[0, 2]], bounds.hi[[0, 2]])):
             rec = "pitch at its upper bound: upper pitch bound raised"
@@ -178,7 +180,7 @@ def solve_interval(
         else:
             rec = "no convergence: restart from the nominal solution's pitches"
             z_guess = np.array([nominal_z[0], z_guess[1], nominal_z[2], z_guess[3]])
-            bounds = default_bounds(z_guess, dtg_s)
+            bounds = default_bounds(z_guess, dtg_s, aim.time_max_s)
         recoveries.append(f"{reason} -> {rec}")
     return Solution(
         False,
@@ -199,11 +201,12 @@ def replan(
     dtg_s: float,
     z_guess: np.ndarray,
     aero: AeroTables | None = None,
+    aim: Aim | None = None,
 ) -> tuple[np.ndarray, str]:
     """A warm start from a far-off state x (module docstring): the event sequence's optimum
     (maximum injected weight, targets met) from z_guess and from REPLAN_PITCHES_DEG with
     z_guess's segment times. -> (z, what was found) ; z_guess itself if no solve converged."""
-    il = inner_loop(aero)
+    il = inner_loop(aero, aim)
     guesses = [np.asarray(z_guess, dtype=float)]
     guesses += [
         np.array([c1 * C.DEG, z_guess[1], c3 * C.DEG, z_guess[3]]) for c1, c3 in REPLAN_PITCHES_DEG
@@ -211,11 +214,11 @@ def replan(
     ascending: list[tuple[float, np.ndarray]] = []
     descending_z: list[np.ndarray] = []
     for z0 in guesses:
-        opt = ipopt(il.optimal, x, theta0_rad, dtg_s, z0, wide_bounds())
+        opt = ipopt(il, il.optimal, x, theta0_rad, dtg_s, z0, wide_bounds(il.aim.time_max_s))
         ev = il.eval(x, theta0_rad, dtg_s, opt.z)
         if not (opt.converged and ev.finite and ev.energy_end < 0.0):
             continue
-        if rejection(ev):
+        if rejection(ev, il.aim):
             descending_z.append(opt.z)
         else:
             ascending.append((float(ev.x_end[WEIGHT]), opt.z))

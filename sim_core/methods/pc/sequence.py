@@ -11,8 +11,8 @@ Carrying t3 instead of c4 (as table_nlp.py carries t_f) keeps the end state smoo
 controls: fixed step counts of variable length, no fractional last step. The unknowns are
 z = (c1 [rad], c2 [s], c3 [rad], t3 [s]); c4 follows from z.
 
-Targets: eq. 4.9 aimed at the middle of each range (TARGET_VALUES: perigee 50.005 nmi,
-apogee 100.005 nmi, geodetic altitude 377,500 ft); residuals scaled by the half-widths,
+Targets: eq. 4.9 aimed at the middle of each range (`aim.Aim`: for the thesis perigee 50.005
+nmi, apogee 100.005 nmi, geodetic altitude 377,500 ft); residuals scaled by the half-widths,
 controls by Z_SCALE. The constants of the schedule, the Newton solve and the recoveries
 (thesis fig. 4.6) live here, shared by the inner loop, its recoveries and the outer loop;
 `GuidanceFailed` is the closed-loop driver's (`sim_core.sim.closed_loop`).
@@ -20,13 +20,13 @@ controls by Z_SCALE. The constants of the schedule, the Newton solve and the rec
 
 import numpy as np
 
+from sim_core.methods.pc.aim import Aim
 from sim_core.models import constants as C
 from sim_core.models.dynamics import N_STATE
 
 # --- guidance schedule (thesis 4.2.2) ---------------------------------------------------------
 GUIDANCE_INTERVAL_EARLY_S = 5.0
 GUIDANCE_INTERVAL_LATE_S = 3.0
-INTERVAL_SWITCH_TIME_S = 200.0
 MIN_TIME_TO_GO_S = 10.0  # below this predicted time-to-go, stop guiding and fly to MECO
 MAX_INTERVALS = 400  # safety stop on the guidance loop
 MAX_FAILED_INTERVALS = 3  # consecutive intervals without a solution -> GuidanceFailed
@@ -39,13 +39,7 @@ N_Z = 4  # (c1, c2, c3, t3)
 N_TARGETED = 3  # perigee, apogee, geodetic altitude (eq. 4.9 middles)
 WEIGHT = N_STATE - 2  # the weight's index in the state [lb]
 
-# --- targets: the middle of each eq. 4.9 range ------------------------------------------------
-TARGET_VALUES = np.array(
-    [sum(C.TARGET_PERIGEE_NMI) / 2, sum(C.TARGET_APOGEE_NMI) / 2, sum(C.TARGET_ALTITUDE_GD_FT) / 2]
-)
-# half-widths of the ranges: the residual scale (|r| = 1 is the edge of the box)
-_RANGES = (C.TARGET_PERIGEE_NMI, C.TARGET_APOGEE_NMI, C.TARGET_ALTITUDE_GD_FT)
-RESIDUAL_SCALE = np.array([hi - lo for lo, hi in _RANGES]) / 2
+# --- scales ----------------------------------------------------------------------------------
 # control scale: 10 deg of pitch weighs as much as 10 s of segment time (the gauge metric)
 PITCH_SCALE_RAD = 10.0 * C.DEG
 TIME_SCALE_S = 10.0
@@ -67,25 +61,14 @@ HYPERBOLIC_PITCH_DROP_DEG = 5.0  # hyperbolic-orbit recovery: lower the pitch gu
 DESCENDING_C3_RAISE_DEG = 5.0  # descending-branch recovery: raise the last pitch guess
 C2_SHORTEN_FACTOR = 0.5  # third-event (and mass) recovery: shorter c2 (t3) guess
 T3_MIN_S = 1.0  # shortest last segment
-TIME_MAX_S = 600.0  # longest segment
-INNER_ALTITUDE_FLOOR_FT = 100_000.0  # inner-loop minimum altitude check
 MAX_RECOVERIES = 6  # recovery attempts per guidance interval
 IPOPT_MAX_ITERATIONS = 100  # per IPOPT solve (feasibility fallback, nominal optimum)
-NOMINAL_GUESS = (30.0 * C.DEG, 120.0, 5.0 * C.DEG, 155.0)  # start of the nominal solve
 CONVERGED_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
-def guidance_interval(time_s: float) -> float:
-    """The guidance interval dtg [s] at trajectory time t (thesis 4.2.2)."""
-    if time_s < INTERVAL_SWITCH_TIME_S - 1e-9:
+def guidance_interval(time_s: float, aim: Aim) -> float:
+    """The guidance interval dtg [s] at trajectory time t (thesis 4.2.2: the short one from
+    the aim's switch time on)."""
+    if time_s < aim.interval_switch_time_s - 1e-9:
         return GUIDANCE_INTERVAL_EARLY_S
     return GUIDANCE_INTERVAL_LATE_S
-
-
-def _target_energy() -> float:
-    """Specific energy [ft^2/s^2] of the targeted 50.005 x 100.005 nmi orbit."""
-    a = C.RE_MEAN_FT + 0.5 * (TARGET_VALUES[0] + TARGET_VALUES[1]) * C.FT_PER_NMI
-    return -C.MU_FT3_S2 / (2.0 * a)
-
-
-TARGET_ENERGY = _target_energy()

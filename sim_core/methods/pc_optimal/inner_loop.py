@@ -1,6 +1,7 @@
 """pc-optimal's inner loop (not in the thesis): the guidance computer of pc (`pc.inner_loop`:
-nominal models only, baked into the compiled functions) maximizing the injected weight over a
-piecewise-linear pitch law instead of targeting pc's three-segment sequence.
+the nominal models and targets of the mission's `pc.aim.Aim`, run-time inputs of the compiled
+functions) maximizing the injected weight over a piecewise-linear pitch law instead of
+targeting pc's three-segment sequence.
 
 The inner problem: after the current interval, pitch linear in time between OPT_N_NODES
 equally spaced nodes [rad] over the remaining burn time T [s] (a variable; MECO velocity =
@@ -33,37 +34,34 @@ import numpy as np
 
 from sim_core.compiled import codegen
 from sim_core.methods.ipopt_options import ipopt_options
+from sim_core.methods.pc.aim import LAW_NODES, Aim, aim_of
 from sim_core.methods.pc.sequence import (
     CONVERGED_STATUSES,
     N_SEG1,
     PITCH_LIMITS_DEG,
     PITCH_SCALE_RAD,
-    TIME_MAX_S,
     W_SCALE_LB,
     WEIGHT,
 )
 from sim_core.models import constants as C
 from sim_core.models import targets
 from sim_core.models.aero import AeroTables
-from sim_core.models.dynamics import N_SCALARS, N_STATE, atmosphere_at
+from sim_core.models.atmosphere import profile
+from sim_core.models.dynamics import N_SCALARS, N_STATE, PLANET, atmosphere_at
 from sim_core.sim import flight
 from sim_core.sim.case import Case
 from sim_core.sim.closed_loop import GuidanceFailed
 from sim_core.sim.rk4 import STAGE_TIMES, rk4_staged
 
-OPT_N_NODES = 6
+OPT_N_NODES = LAW_NODES
 OPT_N_STEPS = 40  # RK4 steps of T / OPT_N_STEPS, a multiple of OPT_N_NODES - 1
 # fraction of each eq. 4.9 half-width kept free (perigee, apogee, altitude, FPA): the apsides
 # miss by ~0.005 nmi at MECO from inner/outer discretization differences, the altitude by < 1 ft
 OPT_RANGE_MARGIN = np.array([0.9, 0.9, 0.05, 0.0])
 OPT_G_SCALE = np.array([1.0, 1.0, 1000.0, 1.0])  # nmi, nmi, kft, deg
 OPT_PITCH_BOUND_DEG = 15.0  # +- about the warm start
-OPT_T_BOUNDS_S = (1.0, TIME_MAX_S)
+OPT_T_MIN_S = 1.0  # shortest burn of the law (the longest: the aim's time_max_s)
 OPT_IPOPT_MAX_ITERATIONS = 200
-# first guess: the pitch history of the thesis' nominal alpha table flown open loop, sampled at
-# the nodes (0, 56, 111, 167, 222, 278 s)
-OPT_NOMINAL_GUESS_DEG = (37.7, 34.3, 25.5, 14.7, 0.5, -8.0)
-OPT_NOMINAL_GUESS_T_S = 278.0
 OPT_WARM_OPTIONS: dict[str, object] = {
     "ipopt.warm_start_init_point": "yes",
     "ipopt.warm_start_bound_push": 1e-6,
@@ -106,7 +104,7 @@ def law_pitch(nodes_rad: np.ndarray, T_s: float, tau_s: float) -> float:
 def shift_law(u: np.ndarray, dt_s: float) -> np.ndarray:
     """The law (nodes [rad], T [s]) restarted dt later: re-sampled on the shorter span."""
     nodes, T = u[:-1], float(u[-1])
-    T_new = max(T - dt_s, OPT_T_BOUNDS_S[0])
+    T_new = max(T - dt_s, OPT_T_MIN_S)
     tau = dt_s + np.linspace(0.0, T_new, len(nodes))
     return np.r_[[law_pitch(nodes, T, t) for t in tau], T_new]
 
@@ -124,19 +122,22 @@ class LawSolve(NamedTuple):
 
 
 class OptimalInnerLoop:
-    """Inner loop of pc-optimal, nominal models baked in: variables (node pitches [rad] /
-    PITCH_SCALE_RAD, T / T_SCALE_S), parameters (x, pitch at the start and end of the
-    current interval [rad], dtg [s], warm start u_ref), IPOPT with exact Hessian; Newton
-    re-targeting between optima (`retarget`)."""
+    """Inner loop of pc-optimal on the nominal models and targets of `aim`: variables (node
+    pitches [rad] / PITCH_SCALE_RAD, T / T_SCALE_S), parameters (`parameters`: x, pitch at
+    the start and end of the current interval [rad], dtg [s], warm start u_ref, the nominal
+    case's parameters), IPOPT with exact Hessian; Newton re-targeting between optima
+    (`retarget`)."""
 
     T_SCALE_S = 100.0
 
-    def __init__(self, aero: AeroTables | None) -> None:
+    def __init__(self, aero: AeroTables | None, aim: Aim) -> None:
         self.model = flight.pitch_model(aero)
-        key = self.model.key  # with sim_core's code, what determines the compiled functions
+        self.aim = aim
+        # with sim_core's code, what determines the compiled functions
+        key = self.model.key + (" round" if aim.round_form else "")
         self.end = codegen.compiled_function("pco_end", self._end_fn, key)
-        lo = np.array(targets.LOWER)
-        hi = np.array(targets.UPPER)
+        lo = np.array(aim.lower)
+        hi = np.array(aim.upper)
         half = 0.5 * (hi - lo)
         self.lbg = (lo + OPT_RANGE_MARGIN * half) / OPT_G_SCALE
         self.ubg = (hi - OPT_RANGE_MARGIN * half) / OPT_G_SCALE
@@ -174,13 +175,12 @@ class OptimalInnerLoop:
         return self._build_graph(step_function=True)
 
     def _build_graph(self, step_function: bool) -> tuple[Any, Any, Any, Any]:
-        nominal = Case().parameters()
-        mult = ca.DM(nominal[:N_SCALARS])
-        atm = ca.DM(nominal[N_SCALARS:].tolist())
         n_u = OPT_N_NODES + 1
         u = ca.MX.sym("u", n_u)
-        p = ca.MX.sym("p", N_STATE + 3 + n_u)
+        p = ca.MX.sym("p", N_STATE + 3 + n_u + N_SCALARS + profile.N_PARAMETERS)
         x0, pa, pb, dtg = p[:N_STATE], p[N_STATE], p[N_STATE + 1], p[N_STATE + 2]
+        mult = p[N_STATE + 3 + n_u : N_STATE + 3 + n_u + N_SCALARS]
+        atm = p[N_STATE + 3 + n_u + N_SCALARS :]
         nodes = u[:OPT_N_NODES] * PITCH_SCALE_RAD
         T = u[OPT_N_NODES] * self.T_SCALE_S
 
@@ -200,7 +200,8 @@ class OptimalInnerLoop:
         for j in range(OPT_N_STEPS):
             stages = [ca.dot(ca.DM(w[j, k]), nodes) for k in range(len(STAGE_TIMES))]
             x = step(x, T / OPT_N_STEPS, stages)
-        return u, p, x, targets.TARGETS(x)
+        aim = targets.ROUND_TARGETS if self.aim.round_form else targets.PLANET_TARGETS
+        return u, p, x, aim(x, mult[PLANET])
 
     def _end_fn(self) -> ca.Function:
         u, p, x, g = self._graph
@@ -213,6 +214,12 @@ class OptimalInnerLoop:
     def _hess_nlp(self) -> dict[str, Any]:
         return self._nlp(step_function=True)
 
+    def parameters(
+        self, x: np.ndarray, pa: float, pb: float, dtg: float, u_ref: np.ndarray
+    ) -> np.ndarray:
+        """The NLP's parameters (class docstring)."""
+        return np.r_[x, pa, pb, dtg, u_ref, self.aim.scalars, self.aim.tables]
+
     def scaled(self, law: np.ndarray) -> np.ndarray:
         """The NLP variables u of a law (nodes [rad], T [s])."""
         return np.r_[law[:-1] / PITCH_SCALE_RAD, law[-1] / self.T_SCALE_S]
@@ -224,11 +231,9 @@ class OptimalInnerLoop:
     def _bounds(self, law: np.ndarray, wide: bool) -> tuple[np.ndarray, np.ndarray]:
         b = (PITCH_LIMITS_DEG[1] - PITCH_LIMITS_DEG[0] if wide else OPT_PITCH_BOUND_DEG) * C.DEG
         lim = np.array(PITCH_LIMITS_DEG) * C.DEG
-        lo = np.r_[
-            np.maximum(law[:-1] - b, lim[0]) / PITCH_SCALE_RAD, OPT_T_BOUNDS_S[0] / self.T_SCALE_S
-        ]
+        lo = np.r_[np.maximum(law[:-1] - b, lim[0]) / PITCH_SCALE_RAD, OPT_T_MIN_S / self.T_SCALE_S]
         hi = np.r_[
-            np.minimum(law[:-1] + b, lim[1]) / PITCH_SCALE_RAD, OPT_T_BOUNDS_S[1] / self.T_SCALE_S
+            np.minimum(law[:-1] + b, lim[1]) / PITCH_SCALE_RAD, self.aim.time_max_s / self.T_SCALE_S
         ]
         return lo, hi
 
@@ -237,7 +242,7 @@ class OptimalInnerLoop:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(end state, TARGETS of it) of a law from x (nominal models)."""
         u = self.scaled(law)
-        xe, g = self.end(u, np.r_[x, pa, pb, dtg, u])
+        xe, g = self.end(u, self.parameters(x, pa, pb, dtg, u))
         return np.asarray(xe).ravel(), np.asarray(g).ravel()
 
     def solve(
@@ -255,7 +260,7 @@ class OptimalInnerLoop:
         Lagrangian Hessian there for `retarget`."""
         lo, hi = self._bounds(law, wide)
         u0 = np.minimum(np.maximum(self.scaled(law), lo), hi)
-        pp = np.r_[x, pa, pb, dtg, u0]
+        pp = self.parameters(x, pa, pb, dtg, u0)
         solver = self.solver
         kw: dict[str, Any] = {}
         if warm and self.lam_g is not None:
@@ -277,7 +282,7 @@ class OptimalInnerLoop:
         """The Lagrangian Hessian (dense, symmetric) at `law` with the current multipliers."""
         assert self.lam_g is not None
         u = self.scaled(law)
-        h = np.asarray(self.hess_l(u, np.r_[x, pa, pb, dtg, u], 1.0, self.lam_g))
+        h = np.asarray(self.hess_l(u, self.parameters(x, pa, pb, dtg, u), 1.0, self.lam_g))
         self.hessian = h + h.T - np.diag(np.diag(h))
 
     def retarget(
@@ -296,7 +301,7 @@ class OptimalInnerLoop:
         bound = np.where(upper, self.ubg, self.lbg)[active]
         lo, hi = self._bounds(law, False)
         u = self.scaled(law)
-        pp = np.r_[x, pa, pb, dtg, u]
+        pp = self.parameters(x, pa, pb, dtg, u)
         n_u, n_a = len(u), int(active.sum())
         kkt = np.zeros((n_u + n_a, n_u + n_a))
         kkt[:n_u, :n_u] = self.hessian
@@ -335,10 +340,14 @@ class OptimalInnerLoop:
         return LawSolve(False, law, np.full(N_STATE, np.nan), it, "newton: no convergence")
 
 
+def optimal_inner_loop(aero: AeroTables | None = None, aim: Aim | None = None) -> OptimalInnerLoop:
+    """pc-optimal's inner loop on `aim` (default: the thesis'), built once per process."""
+    return _optimal_inner_loop(aero, aim or aim_of(Case(), aero))
+
+
 @cache
-def optimal_inner_loop(aero: AeroTables | None = None) -> OptimalInnerLoop:
-    """pc-optimal's inner loop, built once per process."""
-    return OptimalInnerLoop(aero)
+def _optimal_inner_loop(aero: AeroTables | None, aim: Aim) -> OptimalInnerLoop:
+    return OptimalInnerLoop(aero, aim)
 
 
 def ascending_guess(
@@ -348,7 +357,7 @@ def ascending_guess(
     angle range (the descending branch) is biased up in pitch (all nodes, OPT_GUESS_BIAS_DEG in
     turn) until it predicts OPT_GUESS_FPA_DEG. -> (law, recovery note or '')."""
     fpa = il.predict(x, pa, pb, dtg, law)[1][_FPA]
-    if not (np.isfinite(fpa) and fpa < C.TARGET_FLIGHT_PATH_I_DEG[0]):
+    if not (np.isfinite(fpa) and fpa < il.aim.flight_path_min_deg):
         return law, ""
 
     for bias_deg in OPT_GUESS_BIAS_DEG:
@@ -387,18 +396,26 @@ def optimize_interval(
     return res._replace(iterations=its), recoveries
 
 
-def nominal_law(aero: AeroTables | None = None) -> np.ndarray:
+def nominal_law(aero: AeroTables | None = None, aim: Aim | None = None) -> np.ndarray:
     """The optimum of the pitch law from the nominal initial state (first warm start):
     nodes [rad] and T [s]."""
-    return nominal_optimum(aero)[0]
+    return nominal_optimum(aero, aim)[0]
+
+
+def nominal_optimum(
+    aero: AeroTables | None = None, aim: Aim | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(nominal law, its multipliers, its Lagrangian Hessian), solved once per process."""
+    return _nominal_optimum(aero, aim or aim_of(Case(), aero))
 
 
 @cache
-def nominal_optimum(aero: AeroTables | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(nominal law, its multipliers, its Lagrangian Hessian), solved once per process."""
-    il = optimal_inner_loop(aero)
-    guess = np.r_[np.radians(OPT_NOMINAL_GUESS_DEG), OPT_NOMINAL_GUESS_T_S]
-    x0 = Case().initial_state()
+def _nominal_optimum(
+    aero: AeroTables | None, aim: Aim
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    il = optimal_inner_loop(aero, aim)
+    guess = np.array(aim.law_guess)
+    x0 = np.array(aim.start)
     res = il.solve(x0, guess[0], guess[0], 0.0, guess)
     if not res.converged:
         res = il.solve(x0, guess[0], guess[0], 0.0, guess, wide=True)

@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from sim_core.methods.pc import guidance_interval
+from sim_core.methods.pc.aim import Aim, aim_of
 from sim_core.methods.pc.sequence import (
     MAX_FAILED_INTERVALS,
     MAX_INTERVALS,
@@ -67,12 +68,13 @@ def fly_pc_optimal(
         raise ValueError("step_s: must be within 0.01..10 s")
     if reoptimize_every < 1 or hessian_every < 1:
         raise ValueError("reoptimize_every, hessian_every: must be at least 1")
-    il = optimal_inner_loop(aero)
-    law, lam_g, hessian = nominal_optimum(aero)  # starts at t = 0; once per process, not timed
+    aim = aim_of(case, aero)  # the mission's nominal models and targets
+    il = optimal_inner_loop(aero, aim)
+    law, lam_g, hessian = nominal_optimum(aero, aim)  # starts at t = 0; once per process
     il.lam_g, il.hessian = lam_g.copy(), hessian.copy()  # every flight starts the same way
     t_start = time.perf_counter()
     p_true = flight.split_parameters(case.parameters())
-    dtg = guidance_interval(0.0)
+    dtg = guidance_interval(0.0, aim)
     pa, pb = law_pitch(law[:-1], law[-1], 0.0), law_pitch(law[:-1], law[-1], dtg)
     segments, log, end = pco_loop(
         case.initial_state(),
@@ -83,6 +85,7 @@ def fly_pc_optimal(
         aero,
         reoptimize_every,
         hessian_every,
+        aim,
     )
     if end != "meco":
         x = segments[-1][0][-1]
@@ -99,13 +102,16 @@ def pco_loop(
     aero: AeroTables | None,
     reoptimize_every: int = OPT_REOPTIMIZE_EVERY,
     hessian_every: int = OPT_HESSIAN_EVERY,
+    aim: Aim | None = None,
 ) -> tuple[list[Segment], list[dict[str, Any]], str]:
     """The guidance loop of `fly_pc_optimal` from state x: interval = (pitch at its start,
     pitch at its end [rad], its length dtg [s]) is flown first, `law` (nodes [rad], T [s],
     starting after it) warm-starts its solve, which re-targets from the inner loop's current
-    multipliers and Hessian (`OptimalInnerLoop.lam_g`, `.hessian`: set them first).
-    -> (outer-loop segments (states, pitch per state), guidance history, end reason)."""
-    il = optimal_inner_loop(aero)
+    multipliers and Hessian (`OptimalInnerLoop.lam_g`, `.hessian`: set them first); `aim` the
+    mission (default: the thesis'). -> (outer-loop segments (states, pitch per state),
+    guidance history, end reason)."""
+    il = optimal_inner_loop(aero, aim)
+    aim = il.aim
     pa, pb, dtg = interval
     v_meco = float("inf")
     segments: list[Segment] = []
@@ -190,7 +196,7 @@ def pco_loop(
         x = states[-1]
         if end:
             break
-        dtg = guidance_interval(float(x[7]))
+        dtg = guidance_interval(float(x[7]), aim)
         pa, pb = law_pitch(law[:-1], law[-1], 0.0), law_pitch(law[:-1], law[-1], dtg)
         law = shift_law(law, dtg)
     else:

@@ -12,6 +12,7 @@ from sim_core.methods import pc
 from sim_core.methods.nn import guidance as nn_guidance
 from sim_core.methods.nn.model import load_model
 from sim_core.methods.pc import GuidanceFailed
+from sim_core.methods.pc.aim import aim_of
 from sim_core.sim import closed_loop, flight
 from sim_core.sim.case import Case
 
@@ -126,7 +127,7 @@ def test_replan_takes_pc_into_the_box_from_a_late_far_off_state(model):
     state, `pc.replan`) pc flies into the box."""
     x, theta, p_true = _case17_on_the_fit(model, 234.0)
     nom = pc.nominal_solution()
-    dtg = pc.guidance_interval(234.0)
+    dtg = pc.guidance_interval(234.0, aim_of(Case()))
     rest = max(nom.z[1] + nom.z[3] - (234.0 + dtg), 2.0 * dtg)
     old = np.array([nom.z[2], 0.5 * rest, nom.z[2], 0.5 * rest])  # the old warm start
     with pytest.raises(GuidanceFailed, match="intervals in a row"):

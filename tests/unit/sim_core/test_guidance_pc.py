@@ -8,6 +8,7 @@ import pytest
 
 from sim_core.methods import pc
 from sim_core.methods.pc import sequence
+from sim_core.methods.pc.aim import aim_of
 from sim_core.models import targets
 from sim_core.models.atmosphere.profile import ALTITUDE_GRID_FT, us76_profile
 from sim_core.sim import flight
@@ -105,7 +106,7 @@ def test_start_below_the_inner_altitude_floor_flies_into_box():
     prediction "hit the floor" at its first node, the recoveries raised the pitch into NaN
     predictions and pc gave up at t = 10 s. The floor is now the start's altitude if lower."""
     case = Case.model_validate_json((DATA / "pc_stress_corner0_low_start.json").read_text())
-    assert case.altitude_gd_ft < sequence.INNER_ALTITUDE_FLOOR_FT
+    assert case.altitude_gd_ft < aim_of(Case()).altitude_floor_ft
     r = pc.fly_pc(case)
     assert r.summary.in_target_box
     assert not any("altitude floor" in rec for rec in r.details["guidance"][0]["recoveries"])
@@ -119,11 +120,8 @@ def test_recovery_third_event_logged():
     sol = pc.solve_interval(x0, float(nom.z[0]), 5.0, guess)
     assert any(r.startswith("third event not reached") for r in sol.recoveries)
     assert sol.ok
-    assert np.allclose(
-        sol.g[:3],
-        sequence.TARGET_VALUES,
-        atol=sequence.NEWTON_TOLERANCE * sequence.RESIDUAL_SCALE.max(),
-    )
+    aim = aim_of(Case())
+    assert np.allclose(sol.g[:3], aim.values, atol=sequence.NEWTON_TOLERANCE * max(aim.scale))
 
 
 def _rk4_nominal(x, theta0, dtg, z, p):
@@ -159,4 +157,5 @@ def test_inner_loop_uses_nominal_models_only(dispersed):
         assert np.allclose(pred, ref, rtol=1e-9, atol=1e-6)
         assert not np.allclose(pred[-1], true[-1], rtol=1e-6)
         g = np.asarray(targets.TARGETS(pred[-1])).ravel()
-        assert np.all(np.abs(g[:3] - sequence.TARGET_VALUES) <= sequence.RESIDUAL_SCALE)
+        aim = aim_of(Case())
+        assert np.all(np.abs(g[:3] - np.array(aim.values)) <= np.array(aim.scale))
