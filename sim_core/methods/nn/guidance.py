@@ -309,7 +309,8 @@ def fly_nn(
         raise ended_before_meco(
             case, end, x, where, {} if handover_s is None else {HANDOVER_KEY: handover_s}
         )
-    r = segments_result(method, segments, end, p_true, aero, log, step_s, t_start)
+    frame = results.frame_of(case)
+    r = segments_result(method, segments, end, p_true, aero, log, step_s, t_start, frame)
     if handover_s is None:
         return r
     return r.model_copy(update={"details": r.details | {HANDOVER_KEY: handover_s}})

@@ -169,8 +169,8 @@ def _from_nominal_optimum(
 
     c = nominal_optimum(aero, case=nominal).controls
     r = fly_openloop(nominal, c.alpha_table_deg, c.meco_velocity_fps, aero=aero)
-    t = np.asarray(r.time_s)
-    pitch = np.radians(r.pitch_r_deg)
+    t = np.asarray(r.history.time_s)
+    pitch = np.radians(r.history.pitch_r_deg)
     burn = float(t[-1] - t[0])
     c1, c3 = (float(np.interp(t[0] + s * burn, t, pitch)) for s in GUESS_TIMES)
     nodes = np.interp(np.linspace(t[0], t[-1], LAW_NODES), t, pitch)

@@ -82,7 +82,8 @@ def fly_pc(case: Case, step_s: float = 1.0, aero: AeroTables | None = None) -> r
     x = segments[-1][0][-1]
     if end != "meco":
         raise ended_before_meco(case, end, x)
-    return segments_result("pc", segments, end, p_true, aero, log, step_s, t_start)
+    frame = results.frame_of(case)
+    return segments_result("pc", segments, end, p_true, aero, log, step_s, t_start, frame)
 
 
 def pc_loop(

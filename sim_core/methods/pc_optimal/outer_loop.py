@@ -90,7 +90,8 @@ def fly_pc_optimal(
     if end != "meco":
         x = segments[-1][0][-1]
         raise ended_before_meco(case, end, x)
-    return segments_result("pc-optimal", segments, end, p_true, aero, log, step_s, t_start)
+    frame = results.frame_of(case)
+    return segments_result("pc-optimal", segments, end, p_true, aero, log, step_s, t_start, frame)
 
 
 def pco_loop(

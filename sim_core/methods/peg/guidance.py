@@ -227,4 +227,5 @@ def fly_peg(
         end = "time_limit"
     if end != "meco":
         raise ended_before_meco(case, end, x)
-    return segments_result(options.method, segments, end, p_true, aero, log, step_s, t_start)
+    frame = results.frame_of(case)
+    return segments_result(options.method, segments, end, p_true, aero, log, step_s, t_start, frame)

@@ -352,6 +352,18 @@ def test_digest_ignores_free_text_only(tmp_path):
     assert load(_write(tmp_path, d)).digest != base
 
 
+def test_guidance_hints_load_outside_the_digest(tmp_path):
+    d = _simple()
+    base = load(_write(tmp_path, d)).digest
+    d["guidance"] = {"pc_altitude_floor_km": 30.0, "pc_time_guess_s": [60.0, 90.0]}
+    hinted = load(_write(tmp_path, d))
+    assert hinted.digest == base
+    assert hinted.definition.guidance.pc_altitude_floor_ft == pytest.approx(30_000 / 0.3048)
+    d["guidance"] = {"pc_floor_ft": 1.0}
+    with pytest.raises(DefinitionError, match="guidance.pc_floor_ft"):
+        load(_write(tmp_path, d))
+
+
 @pytest.mark.parametrize("name", ["thesis-tsto", "centaur-gto", "simple-vacuum"])
 def test_a_resolved_definition_reloads_as_itself(tmp_path, name):
     # what a campaign stores (the resolved JSON) loads back to the same definition and digest
