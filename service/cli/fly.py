@@ -28,7 +28,14 @@ from sim_core.models.atmosphere.profile_files import (
 )
 from sim_core.sim.case import AtmosphereTable, Case
 from sim_core.sim.results import FlightResult
-from worker.definitions import DEFINITION_METHODS, THESIS, nominal_case, refusal, resolve
+from worker.definitions import (
+    DEFINITION_METHODS,
+    THESIS,
+    nominal_case,
+    refusal,
+    resolve,
+    thesis,
+)
 from worker.execution.methods import METHODS, OPTIMUM, MethodSettings, RunFailed, fly_optimum
 from worker.validation import error_line, first_error
 
@@ -101,7 +108,9 @@ def _build_constant_aero(case: Case, method: str) -> None:
     progress lines."""
     from worker.execution.build import build_libraries, missing_for, progress_line
 
-    todo = missing_for(case, (method,))
+    guess = case.definition is not None and case.definition.mission.steering.alpha_guess_deg
+    nominal = method == "openloop" and not guess  # it flies the nominal optimum
+    todo = missing_for(case, (method, "optimize") if nominal else (method,))
     if codegen.compiler() is None or not todo:
         return
     print(
@@ -165,6 +174,20 @@ def _method_settings(args: argparse.Namespace) -> MethodSettings:
         raise UserError(f"{option}{where}: {e.msg}") from None
 
 
+def _open_loop_defaults(args: argparse.Namespace, case: Case) -> argparse.Namespace:
+    """The alpha table and MECO velocity left out: the definition's first guesses
+    (`[mission.steering]`: the thesis' Table 4.1), else None (open loop then flies the
+    definition's nominal optimum)."""
+    steering = (case.definition or thesis().definition).mission.steering
+    table = args.alpha_table_deg
+    if table is None and steering.alpha_guess_deg is not None:
+        table = list(steering.alpha_guess_deg)
+    v = args.meco_velocity_fps
+    if v is None:
+        v = steering.meco_velocity_i_guess_fps
+    return argparse.Namespace(**vars(args) | {"alpha_table_deg": table, "meco_velocity_fps": v})
+
+
 def _fly(args: argparse.Namespace) -> tuple[Case, FlightResult, dict[str, object]]:
     """Fly the chosen method (worker.execution.methods); returns the case, the result and extra
     lines to report."""
@@ -172,7 +195,7 @@ def _fly(args: argparse.Namespace) -> tuple[Case, FlightResult, dict[str, object
         _definition_case(args) or _read_case(args.case), args.atmosphere, args.atmosphere_format
     )
     aero = _read_aero(args.aero, case, args.method)
-    settings = _method_settings(args)
+    settings = _method_settings(_open_loop_defaults(args, case))
     method = METHODS[args.method]
     if args.free_control and method.name != OPTIMUM:
         raise UserError(f"--free-control: only with --method {OPTIMUM}")
@@ -259,17 +282,21 @@ def add_fly_command(sub: Any) -> None:
     fly.add_argument(
         "--alpha-table-deg",
         type=_floats,
-        default=list(C.ALPHA_TABLE_NOMINAL_DEG),
+        default=None,
         metavar="A1,...,A10",
-        help="angle of attack [deg] at relative velocities "
+        help="angle of attack [deg] at the mission's alpha-table nodes (the thesis': relative "
+        "velocities "
         + ", ".join(f"{v / 1000:g}" for v in C.ALPHA_NODES_VR_FPS)
-        + " kft/s (default: thesis Table 4.1)",
+        + " kft/s; default: the definition's alpha_guess_deg, the thesis' Table 4.1, else its "
+        "nominal optimum)",
     )
     fly.add_argument(
         "--meco-velocity-fps",
         type=float,
-        default=C.MECO_VELOCITY_NOMINAL_FPS,
-        help="inertial velocity at MECO [ft/s] (default: %(default)s)",
+        default=None,
+        help="inertial velocity at MECO [ft/s] (default: the definition's "
+        f"meco_velocity_i_guess_fps, the thesis' {C.MECO_VELOCITY_NOMINAL_FPS}, else its "
+        "nominal optimum's)",
     )
     fly.add_argument(
         "--case",

@@ -59,6 +59,10 @@ OPT_N_STEPS = 40  # RK4 steps of T / OPT_N_STEPS, a multiple of OPT_N_NODES - 1
 # miss by ~0.005 nmi at MECO from inner/outer discretization differences, the altitude by < 1 ft
 OPT_RANGE_MARGIN = np.array([0.9, 0.9, 0.05, 0.0])
 OPT_G_SCALE = np.array([1.0, 1.0, 1000.0, 1.0])  # nmi, nmi, kft, deg
+# ... in the round form (`Aim.round_form`) the second target, (a e / 100 ft)^2, is scaled by
+# the width of its range instead: its multiplier then compares with the others' in the
+# active-set test of `retarget` (unscaled, a few hundred units wide, it was 1e-3 of the mean
+# altitude's and read as inactive, and every Newton step was too long)
 OPT_PITCH_BOUND_DEG = 15.0  # +- about the warm start
 OPT_T_MIN_S = 1.0  # shortest burn of the law (the longest: the aim's time_max_s)
 OPT_IPOPT_MAX_ITERATIONS = 200
@@ -139,8 +143,11 @@ class OptimalInnerLoop:
         lo = np.array(aim.lower)
         hi = np.array(aim.upper)
         half = 0.5 * (hi - lo)
-        self.lbg = (lo + OPT_RANGE_MARGIN * half) / OPT_G_SCALE
-        self.ubg = (hi - OPT_RANGE_MARGIN * half) / OPT_G_SCALE
+        self.g_scale = OPT_G_SCALE.copy()
+        if aim.round_form:
+            self.g_scale[1] = hi[1] - lo[1]
+        self.lbg = (lo + OPT_RANGE_MARGIN * half) / self.g_scale
+        self.ubg = (hi - OPT_RANGE_MARGIN * half) / self.g_scale
         opts = ipopt_options(
             OPT_IPOPT_MAX_ITERATIONS,
             1e-6,
@@ -177,10 +184,10 @@ class OptimalInnerLoop:
     def _build_graph(self, step_function: bool) -> tuple[Any, Any, Any, Any]:
         n_u = OPT_N_NODES + 1
         u = ca.MX.sym("u", n_u)
-        p = ca.MX.sym("p", N_STATE + 3 + n_u + N_SCALARS + profile.N_PARAMETERS)
+        p = ca.MX.sym("p", _N_FIXED + N_SCALARS + profile.N_PARAMETERS)
         x0, pa, pb, dtg = p[:N_STATE], p[N_STATE], p[N_STATE + 1], p[N_STATE + 2]
-        mult = p[N_STATE + 3 + n_u : N_STATE + 3 + n_u + N_SCALARS]
-        atm = p[N_STATE + 3 + n_u + N_SCALARS :]
+        mult = p[_N_FIXED : _N_FIXED + N_SCALARS]
+        atm = p[_N_FIXED + N_SCALARS :]
         nodes = u[:OPT_N_NODES] * PITCH_SCALE_RAD
         T = u[OPT_N_NODES] * self.T_SCALE_S
 
@@ -209,7 +216,8 @@ class OptimalInnerLoop:
 
     def _nlp(self, step_function: bool = False) -> dict[str, Any]:
         u, p, x, g = self._step_graph if step_function else self._graph
-        return {"x": u, "p": p, "f": -x[WEIGHT] / W_SCALE_LB, "g": g / OPT_G_SCALE}
+        g_scale = p[_G_SCALE] if self.aim.round_form else OPT_G_SCALE
+        return {"x": u, "p": p, "f": -x[WEIGHT] / W_SCALE_LB, "g": g / g_scale}
 
     def _hess_nlp(self) -> dict[str, Any]:
         return self._nlp(step_function=True)
@@ -217,8 +225,9 @@ class OptimalInnerLoop:
     def parameters(
         self, x: np.ndarray, pa: float, pb: float, dtg: float, u_ref: np.ndarray
     ) -> np.ndarray:
-        """The NLP's parameters (class docstring)."""
-        return np.r_[x, pa, pb, dtg, u_ref, self.aim.scalars, self.aim.tables]
+        """The NLP's parameters (class docstring; the g scale's slots are read in the round
+        form only)."""
+        return np.r_[x, pa, pb, dtg, u_ref, self.g_scale, self.aim.scalars, self.aim.tables]
 
     def scaled(self, law: np.ndarray) -> np.ndarray:
         """The NLP variables u of a law (nodes [rad], T [s])."""
@@ -324,7 +333,7 @@ class OptimalInnerLoop:
                     False, law, np.full(N_STATE, np.nan), it, "pitch or time bound reached"
                 )
             xe, g_new = (np.asarray(a).ravel() for a in self.end(u, pp))
-            g_new = g_new / OPT_G_SCALE
+            g_new = g_new / self.g_scale
             resid = np.max(np.abs(g_new[active] - bound)) if n_a else 0.0
             inside = np.all(g_new >= self.lbg - OPT_NEWTON_TOLERANCE) and np.all(
                 g_new <= self.ubg + OPT_NEWTON_TOLERANCE
@@ -338,6 +347,11 @@ class OptimalInnerLoop:
             if not inside and resid < OPT_NEWTON_TOLERANCE:
                 return LawSolve(False, law, xe, it, "an inactive range was crossed")
         return LawSolve(False, law, np.full(N_STATE, np.nan), it, "newton: no convergence")
+
+
+# the NLP's parameter layout before the nominal case's (`OptimalInnerLoop.parameters`)
+_G_SCALE = slice(N_STATE + 3 + OPT_N_NODES + 1, N_STATE + 3 + OPT_N_NODES + 1 + len(OPT_G_SCALE))
+_N_FIXED = _G_SCALE.stop
 
 
 def optimal_inner_loop(aero: AeroTables | None = None, aim: Aim | None = None) -> OptimalInnerLoop:

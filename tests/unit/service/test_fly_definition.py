@@ -15,6 +15,7 @@ from cli import ascent
 
 from sim_core.compiled import codegen
 from sim_core.definition import load
+from sim_core.models import constants as C
 from sim_core.models.aero import unit_tables
 from worker.execution.build import CONSTANT_AERO_LIBRARIES
 
@@ -63,7 +64,9 @@ def test_the_vacuum_stage_flies_open_loop_building_its_code_once(tmp_path):
     for name in CONSTANT_AERO_LIBRARIES:
         (cache / codegen.library_path(name, unit_tables().digest).name).unlink(missing_ok=True)
     env = os.environ | {"ASCENT_CACHE_DIR": str(cache)}
+    table = ",".join(str(a) for a in C.ALPHA_TABLE_NOMINAL_DEG)  # given: no nominal optimum
     args = ("fly", "--json", "--vehicle", "simple-vacuum", "--method", "openloop")
+    args += ("--alpha-table-deg", table, "--meco-velocity-fps", "25752.26")
     out = ascent(*args, env=env)
     assert out.returncode == 0, out.stderr
     assert "building the compiled code of constant-aero vehicles" in out.stderr
@@ -91,7 +94,16 @@ def test_a_stage_that_burns_its_whole_load_ends_propellant_depleted():
     # simple-vacuum enforces its load (the default): its floor is the dry mass, and a MECO
     # command of 30,000 ft/s is beyond its 13,100 ft/s start plus 16,600 ft/s of ideal velocity
     dry_lb = load("simple-vacuum").definition.vehicle.mass_final_lb
-    out = _fly("--json", "--vehicle", "simple-vacuum", "--meco-velocity-fps", "30000")
+    table = ",".join(str(a) for a in C.ALPHA_TABLE_NOMINAL_DEG)
+    out = _fly(
+        "--json",
+        "--vehicle",
+        "simple-vacuum",
+        "--alpha-table-deg",
+        table,
+        "--meco-velocity-fps",
+        "30000",
+    )
     assert out.returncode == 0, out.stderr
     s = json.loads(out.stdout)
     assert s["end_reason"] == "propellant_depleted"
