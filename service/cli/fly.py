@@ -97,11 +97,11 @@ def _definition_case(args: argparse.Namespace) -> Case | None:
 
 def _build_constant_aero(case: Case, method: str) -> None:
     """Build the code of constant-aero vehicles the flight needs if it is not cached (the
-    flight model; the NLP of the case's box unless open loop flies its given table), saying
-    so, with `ascent build`'s progress lines."""
-    from worker.execution.build import build_libraries, missing_for, progress_line
+    flight model, pitch steered for PEG; the NLP of the case's box unless open loop flies its
+    given table), saying so, with `ascent build`'s progress lines."""
+    from worker.execution.build import PITCH_METHODS, build_libraries, missing_for, progress_line
 
-    todo = missing_for(case, nlp=method != "openloop")
+    todo = missing_for(case, nlp=method != "openloop", pitch=method in PITCH_METHODS)
     if codegen.compiler() is None or not todo:
         return
     print(

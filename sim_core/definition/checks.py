@@ -9,6 +9,8 @@ Errors:
   propellant limit enforced;
 - the initial thrust-to-weight ratio, against the local gravity at the start, is below
   TW_MIN (upper stages fly from about 0.3; at a tenth the burn outlasts any suborbital arc).
+- PEG's insertion aim (`mission.steering.peg.insertion_altitude_gd`) outside the target's
+  altitude range.
 
 Warnings: an ideal velocity within DELTA_V_MARGIN of the need (losses will decide), or below
 the need with the propellant limit off (the flight burns beyond its load, as the thesis
@@ -99,6 +101,14 @@ def check(d: Definition) -> Findings:
             f"mission.target.altitude_gd_range: insertion at "
             f"{target.altitude_gd_range_ft[1]:,.0f} ft at most, below the start altitude "
             f"({start.altitude_gd_ft:,.0f} ft)"
+        )
+
+    aim = mission.steering.peg.insertion_altitude_gd_ft
+    lo, hi = target.altitude_gd_range_ft
+    if aim is not None and not lo <= aim <= hi:
+        errors.append(
+            f"mission.steering.peg.insertion_altitude_gd: {aim:,.0f} ft lies outside "
+            f"mission.target.altitude_gd_range ({lo:,.0f} to {hi:,.0f} ft)"
         )
 
     need, ideal, tw = b.needed_delta_v_fps, b.ideal_delta_v_fps, b.thrust_to_weight

@@ -7,7 +7,9 @@ at insertion, spaced as the thesis' 10 nodes for that count (table 4.1, mapped a
 `mission.default_nodes_fps`), evenly for another), optional first guesses (the table's
 values, the MECO inertial velocity), and `[mission.steering.nlp_bounds]`: `kind =
 "mission"` (the methods derive the NLP's bounds from the mission and its nominal optimum) or
-`kind = "user"` with the bounds given here.
+`kind = "user"` with the bounds given here; `[mission.steering.peg]` (optional): what `peg` and
+`peg-delayed` take from the mission (`PegSteering`), each omitted value derived by the method
+(`sim_core.methods.peg.nominal`).
 """
 
 from typing import Annotated, Literal, Self
@@ -49,6 +51,23 @@ class UserBounds(Section):
 Bounds = Annotated[MissionBounds | UserBounds, Field(discriminator="kind")]
 
 
+class PegSteering(Section):
+    """Powered Explicit Guidance's numbers of the mission; omitted: derived from the mission
+    and the vehicle (`sim_core.methods.peg.nominal`)."""
+
+    first_guess_burn_s: float | None = Field(
+        None,
+        gt=0.0,
+        description="first guess of the burn time to MECO; omitted: the rocket equation's "
+        "for the velocity the start needs, bounded by the load",
+    )
+    insertion_altitude_gd_ft: float | None = Field(
+        None,
+        description="the geodetic altitude the cutoff is aimed at (within the target's "
+        "altitude_gd_range); omitted: the middle of that range on the target orbit",
+    )
+
+
 class Steering(Section):
     """Alpha table nodes and first guesses."""
 
@@ -65,6 +84,7 @@ class Steering(Section):
         None, gt=0.0, description="first guess of the MECO inertial speed"
     )
     nlp_bounds: Bounds = Field(default_factory=MissionBounds)
+    peg: PegSteering = Field(default_factory=PegSteering)
 
     @model_validator(mode="after")
     def _nodes(self) -> Self:

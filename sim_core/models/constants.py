@@ -83,6 +83,9 @@ MECO_VELOCITY_RANGE_FPS: tuple[float, float] = tuple(
     _STEERING["nlp_bounds"]["meco_velocity_i_range_fps"]
 )
 MECO_TIME_RANGE_S: tuple[float, float] = tuple(_STEERING["nlp_bounds"]["meco_time_range_s"])
+# PEG's first guess of the burn time [s] and its insertion aim [ft] (sim_core.methods.peg)
+PEG_FIRST_GUESS_BURN_S: float = _STEERING["peg"]["first_guess_burn_s"]
+PEG_INSERTION_ALTITUDE_GD_FT: float = _STEERING["peg"]["insertion_altitude_gd_ft"]
 
 # --- target at MECO (thesis eq. 4.9): (low, high) ranges --------------------------------------
 TARGET_PERIGEE_NMI: tuple[float, float] = tuple(_TARGET["perigee_altitude_range_nmi"])

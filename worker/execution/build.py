@@ -28,32 +28,43 @@ def triggers() -> dict[str, Callable[[], None]]:
 
 
 def _build_constant_aero() -> None:
-    """What open loop and optimize compile for constant-aero vehicles (`aero.unit_tables`:
-    one structure for all of them): the flight model and the optimization NLP."""
+    """What open loop, optimize and PEG compile for constant-aero vehicles
+    (`aero.unit_tables`: one structure for all of them): the flight models (alpha table and
+    pitch steered) and the optimization NLP."""
     from sim_core.methods import table_nlp
     from sim_core.models.aero import unit_tables
     from sim_core.sim import flight
 
     m = flight.table_model(unit_tables())
     _ = m.chunk, m.meco_c, m.outputs
+    pm = flight.pitch_model(unit_tables())
+    _ = pm.chunk, pm.meco_c, pm.outputs, pm.step_c
     for round_form in (False, True):
         _ = table_nlp.problem(unit_tables(), table_nlp.DEFAULT_STEP_S, round_form).targeter
 
 
 CONSTANT_AERO_LIBRARIES = ("chunk_table", "meco_table", "outputs_table")
-"""The flight model's libraries `_build_constant_aero` compiles (keyed by the digest; the
-NLP's are `table_nlp.LIBRARIES`)."""
+"""The alpha-table flight model's libraries `_build_constant_aero` compiles (keyed by the
+digest; the NLP's are `table_nlp.LIBRARIES`)."""
+CONSTANT_AERO_PITCH_LIBRARIES = ("chunk_pitch", "meco_pitch", "outputs_pitch", "step_pitch")
+"""The pitch-steered flight model's (the closed-loop methods': PEG), keyed likewise."""
+PITCH_METHODS = ("peg", "peg-delayed")
+"""The methods that fly another definition on the pitch-steered model."""
 
 
-def missing_constant_aero(nlp_forms: Sequence[bool] = (False, True)) -> dict[str, str]:
-    """The constant-aero libraries not cached (library -> trigger): the flight model's and
-    the NLP's of `nlp_forms` (`table_nlp.TableProblem.round_form`), found without
-    constructing the model or the NLP."""
+def missing_constant_aero(
+    nlp_forms: Sequence[bool] = (False, True), pitch: bool = True
+) -> dict[str, str]:
+    """The constant-aero libraries not cached (library -> trigger): the alpha-table flight
+    model's, with `pitch` the pitch-steered one's, and the NLP's of `nlp_forms`
+    (`table_nlp.TableProblem.round_form`), found without constructing the models or the
+    NLP."""
     from sim_core.methods import table_nlp
     from sim_core.models.aero import unit_tables
 
     digest = unit_tables().digest
-    keys = [(name, digest) for name in CONSTANT_AERO_LIBRARIES]
+    names = CONSTANT_AERO_LIBRARIES + (CONSTANT_AERO_PITCH_LIBRARIES if pitch else ())
+    keys = [(name, digest) for name in names]
     for round_form in nlp_forms:
         nlp_key = table_nlp.library_key(digest, table_nlp.DEFAULT_STEP_S, round_form)
         keys += [(name, nlp_key) for name in table_nlp.LIBRARIES]
@@ -62,13 +73,14 @@ def missing_constant_aero(nlp_forms: Sequence[bool] = (False, True)) -> dict[str
     }
 
 
-def missing_for(case: Case, nlp: bool = True) -> dict[str, str]:
+def missing_for(case: Case, nlp: bool = True, pitch: bool = False) -> dict[str, str]:
     """What a case flies on beyond `ascent build`'s libraries and is not cached (library ->
-    trigger): for a constant-aero vehicle the flight model's and, with `nlp`, the NLP's of its
-    box's form; nothing for table aero."""
+    trigger): for a constant-aero vehicle the alpha-table flight model's, with `pitch` the
+    pitch-steered one's (PITCH_METHODS) and, with `nlp`, the NLP's of its box's form; nothing
+    for table aero."""
     if case.aero_tables() is None:
         return {}
-    return missing_constant_aero((box_of(case).round,) if nlp else ())
+    return missing_constant_aero((box_of(case).round,) if nlp else (), pitch)
 
 
 OPTIONAL: dict[str, Callable[[], None]] = {"constant-aero": _build_constant_aero}

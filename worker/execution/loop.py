@@ -45,7 +45,7 @@ import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
 from worker.campaign import CampaignDefinition
-from worker.execution.build import build_all, build_libraries, missing_for
+from worker.execution.build import PITCH_METHODS, build_all, build_libraries, missing_for
 from worker.execution.executors import (
     BROKEN,
     EXECUTOR_GIVE_UP_S,
@@ -194,11 +194,12 @@ class Worker:
 
     def _prepare_definition_code(self, d: CampaignDefinition) -> None:
         """Build what the campaign's definition flies beyond `ascent build`'s libraries (a
-        constant-aero vehicle: `build.missing_constant_aero`, once per machine), reporting
-        each library."""
+        constant-aero vehicle: `build.missing_constant_aero`, once per machine; the
+        pitch-steered model if it flies PEG), reporting each library."""
         case = nominal_case(d)
         if case is not None:
-            build_libraries(missing_for(case), self._build_progress)
+            pitch = any(m in PITCH_METHODS for m in d.methods)
+            build_libraries(missing_for(case, pitch=pitch), self._build_progress)
 
     def run(
         self,

@@ -8,21 +8,26 @@ the step at the commanded inertial velocity. Every interval a PEG cycle (`peg.cy
 iterated from the current state; its commanded thrust direction at the middle of the interval is
 turned into the relative pitch that points the thrust there: theta_R = asin(i_F . up) + delta,
 with up the geodetic vertical at the predicted mid-interval position and delta the engines'
-vacuum trim gimbal angle (thrust elevation = theta_R - delta; about -0.66 deg: the thrust line
-through the CG). The body follows the thrust direction; alpha is what results. The MECO velocity
-command is the cycle's |vd|. Once the burn time to go is below FINAL_HOLD_S the last cycle's
-inertial direction is held (re-pointed each interval) until MECO.
+vacuum trim gimbal angle of the case's vehicle (thrust elevation = theta_R - delta; the
+thesis': about -0.66 deg, the thrust line through the CG; a vehicle without trim geometry: 0).
+The body follows the thrust direction; alpha is what results. The MECO velocity command is the
+cycle's |vd|. Once the burn time to go is below FINAL_HOLD_S the last cycle's inertial
+direction is held (re-pointed each interval) until MECO.
 
 `peg-delayed`: until the dynamic pressure falls below `delay_dynamic_pressure_psf` the
-thesis' nominal alpha table (Table 4.1) is flown, sampled each interval (alpha from the table
-at the relative velocity plus the air-relative flight path angle, held for the interval); the
-PEG cycles run from staging all the same (converged when they take over), their commands are
-flown from then on. Air data (dynamic pressure, relative velocity, air-relative flight path
-angle) come from the true state, as a vehicle's air-data and navigation systems measure them.
+definition's nominal alpha table is flown (the thesis' Table 4.1; another definition's nominal
+optimum, `peg.nominal.alpha_table`), sampled each interval (alpha from the table at the
+relative velocity plus the air-relative flight path angle, held for the interval); the PEG
+cycles run from staging all the same (converged when they take over), their commands are
+flown from then on. A vacuum (or a start above the threshold's dynamic pressure) flies PEG
+from the first interval. Air data (dynamic pressure, relative velocity, air-relative flight
+path angle) come from the true state, as a vehicle's air-data and navigation systems measure
+them.
 
-What the guidance knows (`peg.thrust.PegVehicle`): nominal vacuum thrust at 90%, Isp, the
-3 g limit, the current mass (navigation); not the case's thrust multiplier nor the
-atmosphere (aero forces are disturbances it meets by re-cycling).
+What the guidance knows (`peg.nominal.PegNominal`, from the case's definition): the nominal
+vacuum thrust at the initial throttle, Isp, the acceleration limit, the target, the planet,
+the current mass (navigation); not the case's thrust multiplier nor the atmosphere (aero
+forces are disturbances it meets by re-cycling).
 
 Failures: a cycle that does not converge keeps the last good command and says so in its
 guidance-history entry ("held"); MAX_HELD_CYCLES in a row, or an end other than MECO, raise
@@ -43,10 +48,9 @@ import casadi as ca
 import numpy as np
 
 from sim_core.methods.peg import cycle as peg_cycle
-from sim_core.methods.peg.cycle import Cycle, Target
-from sim_core.methods.peg.thrust import PegVehicle
-from sim_core.models import constants as C
-from sim_core.models import trim
+from sim_core.methods.peg import nominal as peg_nominal
+from sim_core.methods.peg.cycle import Cycle
+from sim_core.methods.peg.nominal import PegNominal
 from sim_core.models.aero import AeroTables
 from sim_core.sim import flight, results
 from sim_core.sim.case import Case
@@ -63,8 +67,6 @@ FINAL_HOLD_S = 0.75  # with less burn time to go, the last direction is held to 
 MAX_HELD_CYCLES = 10  # consecutive non-converged cycles -> GuidanceFailed
 MAX_INTERVALS = 1500
 DELAY_DYNAMIC_PRESSURE_PSF = 25.0  # peg-delayed: PEG takes over below this dynamic pressure
-_C, _S = trim.gimbal_cos_sin(0.0, 1.0)  # no aero moment: the vacuum trim
-TRIM_GIMBAL_RAD = math.atan2(float(_S), float(_C))
 _OUT = {name: i for i, name in enumerate(flight.OUTPUT_NAMES)}
 
 
@@ -75,8 +77,6 @@ class PegOptions:
 
     delayed: bool = False
     delay_dynamic_pressure_psf: float = DELAY_DYNAMIC_PRESSURE_PSF
-    target: Target = Target()
-    vehicle: PegVehicle = PegVehicle()
     max_iterations: int = peg_cycle.MAX_ITERATIONS
 
     @property
@@ -85,14 +85,16 @@ class PegOptions:
 
 
 class PegGuidance:
-    """The guidance computer's PEG state across cycles: the last good cycle (the command),
-    the cycle and state the next one starts from, and the count of cycles held."""
+    """The guidance computer's PEG state across cycles: what it knows of the case
+    (`nominal`), the last good cycle (the command), the cycle and state the next one starts
+    from, and the count of cycles held."""
 
-    def __init__(self, x0: np.ndarray, options: PegOptions) -> None:
+    def __init__(self, x0: np.ndarray, options: PegOptions, nominal: PegNominal) -> None:
         self.options = options
-        first = peg_cycle.first_guess(x0, options.target)
+        self.nominal = n = nominal
+        first = peg_cycle.first_guess(x0, n.target, n.planet, n.first_guess_burn_s)
         c = peg_cycle.cycle(
-            x0, first, options.vehicle, options.target, np.zeros(3), peg_cycle.MAX_ITERATIONS_FIRST
+            x0, first, n.vehicle, n.target, n.planet, np.zeros(3), peg_cycle.MAX_ITERATIONS_FIRST
         )
         self.start, self.x_start = (c, x0) if _finite(c) else (first, x0)
         self.good: Cycle | None = c if c.converged else None
@@ -102,9 +104,11 @@ class PegGuidance:
     def update(self, x: np.ndarray) -> Cycle:
         """One cycle at state x -> the cycle whose command is flown: this one if it
         converged, else the last good one held (note says so), else (no good one yet) this."""
-        dv, _, _ = peg_cycle.navigation(x, self.x_start, 0.0)
-        o = self.options
-        c = peg_cycle.cycle(x, self.start, o.vehicle, o.target, dv, o.max_iterations)
+        n = self.nominal
+        dv, _, _ = peg_cycle.navigation(x, self.x_start, 0.0, n.planet)
+        c = peg_cycle.cycle(
+            x, self.start, n.vehicle, n.target, n.planet, dv, self.options.max_iterations
+        )
         if _finite(c):
             self.start, self.x_start = c, x
         self.last = c
@@ -126,17 +130,17 @@ def _finite(c: Cycle) -> bool:
     return bool(np.all(np.isfinite(c.vgo)) and np.all(np.isfinite(c.rp)))
 
 
-def pitch_for(x: np.ndarray, direction: np.ndarray, dt_s: float) -> float:
+def pitch_for(x: np.ndarray, direction: np.ndarray, dt_s: float, nominal: PegNominal) -> float:
     """Relative pitch [rad] that points the thrust along `direction` (inertial unit vector)
-    dt_s after state x: its elevation above the geodetic horizontal there, plus the trim."""
-    _, up, _ = peg_cycle.navigation(x, x, dt_s)
-    return math.asin(max(-1.0, min(1.0, float(direction @ up)))) + TRIM_GIMBAL_RAD
+    dt_s after state x: its elevation above the geodetic horizontal there (on the nominal's
+    planet), plus the vehicle's trim gimbal angle."""
+    _, up, _ = peg_cycle.navigation(x, x, dt_s, nominal.planet)
+    return math.asin(max(-1.0, min(1.0, float(direction @ up)))) + nominal.trim_gimbal_rad
 
 
-def alpha_table_rad(v_r_fps: float) -> float:
-    """The thesis' nominal alpha table (Table 4.1) at v_R, linear between and beyond nodes."""
-    nodes = C.ALPHA_NODES_VR_FPS
-    vals = C.ALPHA_TABLE_NOMINAL_DEG
+def alpha_table_rad(v_r_fps: float, nodes: tuple[float, ...], vals: tuple[float, ...]) -> float:
+    """An alpha table (`peg.nominal.alpha_table`: relative-velocity nodes [ft/s], alpha [deg])
+    at v_R [ft/s], linear between and beyond nodes -> [rad]."""
     i = min(max(int(np.searchsorted(nodes, v_r_fps)) - 1, 0), len(nodes) - 2)
     s = (v_r_fps - nodes[i]) / (nodes[i + 1] - nodes[i])
     return math.radians(vals[i] + s * (vals[i + 1] - vals[i]))
@@ -176,7 +180,9 @@ def fly_peg(
     dtg = GUIDANCE_INTERVAL_S
     segments: list[Segment] = []
     log: list[dict[str, Any]] = []
-    peg = PegGuidance(x, options)
+    nominal = peg_nominal.of_case(case)
+    table: tuple[tuple[float, ...], tuple[float, ...]] | None = None  # when first flown
+    peg = PegGuidance(x, options, nominal)
     cmd = peg.good or peg.last
     phase = "alpha-table" if options.delayed else "peg"
     end = ""
@@ -195,9 +201,10 @@ def fly_peg(
         if phase == "peg" and peg.good is not None and cmd.tgo_s < FINAL_HOLD_S:
             phase = "final"
         if phase == "alpha-table" or peg.good is None:  # no PEG command (yet)
-            pitch, v_meco = alpha_table_rad(v_r) + gamma_air, math.inf
+            table = table or peg_nominal.alpha_table(case, aero)
+            pitch, v_meco = alpha_table_rad(v_r, *table) + gamma_air, math.inf
         else:
-            pitch = pitch_for(x, cmd.direction(t + 0.5 * dtg), 0.5 * dtg)
+            pitch = pitch_for(x, cmd.direction(t + 0.5 * dtg), 0.5 * dtg, nominal)
             v_meco = cmd.meco_velocity_fps
         log.append(
             {
@@ -227,4 +234,6 @@ def fly_peg(
         end = "time_limit"
     if end != "meco":
         raise ended_before_meco(case, end, x)
-    return segments_result(options.method, segments, end, p_true, aero, log, step_s, t_start)
+    return segments_result(
+        options.method, segments, end, p_true, aero, log, step_s, t_start, results.frame_of(case)
+    )

@@ -1,8 +1,9 @@
 """PEG's thrust integrals of the rocket equation, with the 3 g throttle-down known to them.
 
-The guidance's model of the stage (`PegVehicle`): vacuum thrust F at the initial throttle
-(90%, thesis 3.3.2), exhaust velocity vex = Isp g0, and the sensed-acceleration limit
-a_lim = 3 g0. From a mass m0 the burn has at most two phases:
+The guidance's model of the stage (`PegVehicle`, `peg_vehicle`): vacuum thrust F of all
+engines at the initial throttle (the thesis': 90%, thesis 3.3.2), exhaust velocity vex = Isp
+g0, and the sensed-acceleration limit a_lim (the thesis': 3 g0; a vehicle without one:
+NO_ACCEL_LIMIT_FPS2). From a mass m0 the burn has at most two phases:
 
 1. constant thrust while F / m < a_lim: a(t) = vex / (tau - t), tau = m0 vex / F
    (Tsiolkovsky), for t1 = tau (1 - a0 / a_lim) seconds (until m = F / a_lim);
@@ -28,10 +29,7 @@ from typing import Any
 import casadi as ca
 
 from sim_core.models import constants as C
-
-VEX_FPS = C.ISP_S * C.G0_FPS2  # exhaust velocity [ft/s]
-THRUST_NOMINAL_LB = C.THROTTLE_INITIAL * C.N_ENGINES * C.THRUST_VACUUM_LB  # 90%, vacuum
-ACCEL_LIMIT_FPS2 = C.SENSED_ACCEL_LIMIT_G * C.G0_FPS2
+from sim_core.models.vehicle_numbers import NO_ACCEL_LIMIT_FPS2
 
 
 @dataclass(frozen=True)
@@ -39,12 +37,30 @@ class PegVehicle:
     """What the guidance knows of the stage: thrust [lbf], exhaust velocity [ft/s] and the
     acceleration limit [ft/s^2] (nominal values; the case's dispersions are not known)."""
 
-    thrust_lb: float = THRUST_NOMINAL_LB
-    vex_fps: float = VEX_FPS
-    accel_limit_fps2: float = ACCEL_LIMIT_FPS2
+    thrust_lb: float
+    vex_fps: float
+    accel_limit_fps2: float
 
     def as_vector(self) -> list[float]:
         return [self.thrust_lb, self.vex_fps, self.accel_limit_fps2]
+
+
+def peg_vehicle(
+    throttle_initial: float,
+    engine_count: int,
+    thrust_vacuum_lbf: float,
+    isp_s: float,
+    accel_limit_g: float | None,
+) -> PegVehicle:
+    """The stage PEG knows: `engine_count` engines of vacuum thrust `thrust_vacuum_lbf` [lbf]
+    at `throttle_initial`, vex = Isp [s] g0, the limit [g] times g0. Without a limit (None),
+    NO_ACCEL_LIMIT_FPS2 (the dynamics' own "no limit", far above any thrust-to-weight): the
+    constant-thrust phase then lasts all but ~1e-11 of tau, and the compiled code sees finite
+    numbers only (an infinite limit would make a0 / a_lim and the phase split 0 * inf)."""
+    limit_fps2 = NO_ACCEL_LIMIT_FPS2 if accel_limit_g is None else accel_limit_g * C.G0_FPS2
+    return PegVehicle(
+        throttle_initial * engine_count * thrust_vacuum_lbf, isp_s * C.G0_FPS2, limit_fps2
+    )
 
 
 @dataclass(frozen=True)

@@ -78,6 +78,9 @@ LITERALS = {
     "TARGET_APOGEE_NMI": (100.0, 100.01),
     "TARGET_ALTITUDE_GD_FT": (375000.0, 380000.0),
     "TARGET_FLIGHT_PATH_I_DEG": (0.05, 60.0),
+    # peg's literals before they moved into the file (sim_core.methods.peg.cycle)
+    "PEG_FIRST_GUESS_BURN_S": 280.0,
+    "PEG_INSERTION_ALTITUDE_GD_FT": 375_500.0,
 }
 
 

@@ -66,6 +66,8 @@ EQUAL = [
     ("mission.steering.nlp_bounds.alpha_range_deg", (-25.0, 50.0)),
     ("mission.steering.nlp_bounds.meco_velocity_i_range_fps", (23000.0, 29000.0)),
     ("mission.steering.nlp_bounds.meco_time_range_s", (100.0, 600.0)),
+    ("mission.steering.peg.first_guess_burn_s", C.PEG_FIRST_GUESS_BURN_S),
+    ("mission.steering.peg.insertion_altitude_gd_ft", C.PEG_INSERTION_ALTITUDE_GD_FT),
 ]
 
 
