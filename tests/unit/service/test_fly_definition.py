@@ -80,8 +80,8 @@ def test_what_cannot_fly_yet_is_one_line_naming_it(tmp_path):
     pc = _fly("--vehicle", str(_variant(tmp_path, 1.1)), "--method", "pc")
     assert pc.returncode == 2 and "--method pc" in pc.stderr and "Traceback" not in pc.stderr
     assert "only the thesis definition" in pc.stderr
-    gto = _fly("--vehicle", "centaur-gto", "--method", "peg")
-    assert gto.returncode == 2 and "--method peg" in gto.stderr
+    gto = _fly("--vehicle", "centaur-gto", "--method", "nn")
+    assert gto.returncode == 2 and "--method nn" in gto.stderr
     assert "only the thesis definition" in gto.stderr and "Traceback" not in gto.stderr
     bad = _fly("--vehicle", "no-such-vehicle")
     assert bad.returncode == 2 and "--vehicle" in bad.stderr and "Traceback" not in bad.stderr

@@ -266,6 +266,19 @@ def _edited(edits: dict[str, object]) -> dict:
             ["planet.j_zonal: zonal_degree 4 needs J2..J4 (3 values), 2 given"],
             id="J list shorter than its degree",
         ),
+        pytest.param(
+            {"mission.steering": {"peg": {"insertion_altitude_gd_km": 150.0}}},
+            [
+                "mission.steering.peg.insertion_altitude_gd: 492,126 ft lies outside "
+                "mission.target.altitude_gd_range"
+            ],
+            id="PEG aimed outside the altitude range",
+        ),
+        pytest.param(
+            {"mission.steering": {"peg": {"first_guess_burn_s": 0.0}}},
+            ["mission.steering.peg.first_guess_burn_s: Input should be greater than 0"],
+            id="PEG first guess not positive",
+        ),
     ],
 )
 def test_bad_input_is_refused_naming_the_key(tmp_path, edits, messages):

@@ -12,12 +12,15 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
+from sim_core.definition import load
 from sim_core.methods.peg import cycle as peg_cycle
 from sim_core.methods.peg import nominal as peg_nominal
 from sim_core.methods.peg import thrust as peg_thrust
 from sim_core.methods.peg.guidance import PegGuidance, PegOptions, fly_peg
+from sim_core.methods.table_limits import box_of
 from sim_core.models import constants as C
 from sim_core.models.orbit import apsides
+from sim_core.models.vehicle_numbers import NO_ACCEL_LIMIT_FPS2
 from sim_core.sim.case import Case
 from worker.execution.methods import RunFailed, run_method
 
@@ -193,3 +196,49 @@ def test_cli_refuses_a_bad_threshold_in_one_line():
     )
     assert p.returncode == 2
     assert p.stderr.count("\n") == 1 and "--peg-delay-dynamic-pressure-psf" in p.stderr
+
+
+@pytest.mark.parametrize(
+    ("name", "optimum_meco_s"), [("centaur-gto", 857.2), ("simple-vacuum", 153.7)]
+)
+def test_what_peg_knows_of_a_definition_comes_from_it(name, optimum_meco_s):
+    d = load(name).definition
+    case = Case.nominal(d)
+    n = peg_nominal.of_case(case)
+    e = d.vehicle.engines
+    assert n.vehicle.thrust_lb == e.throttle_initial * e.count * e.thrust_vacuum_lbf
+    assert n.vehicle.vex_fps == e.isp_s * C.G0_FPS2
+    assert d.vehicle.sensed_accel_limit_g is None  # no limit: a large finite one
+    assert n.vehicle.accel_limit_fps2 == NO_ACCEL_LIMIT_FPS2
+    assert n.trim_gimbal_rad == 0.0  # no trim geometry: the thrust along the body axis
+    assert n.planet == case.planet_numbers()
+    box = box_of(case)
+    r_mean = d.planet.radius_mean_ft
+    for k, radius in enumerate((n.target.perigee_radius_ft, n.target.apogee_radius_ft)):
+        mid_nmi = (radius - r_mean) / C.FT_PER_NMI
+        assert mid_nmi == pytest.approx(0.5 * (box.lower[k] + box.upper[k]), rel=1e-12)
+    assert box.lower[2] <= n.target.altitude_gd_ft <= box.upper[2]
+    # the rocket equation's burn without losses: a few percent short of the optimum's
+    assert 0.9 * optimum_meco_s < n.first_guess_burn_s < optimum_meco_s
+    # the compiled cycle on the definition's planet converges from that guess, onto the
+    # target orbit at the predicted cutoff
+    g = PegGuidance(case.initial_state(), PegOptions(), n)
+    c = g.good
+    assert c is not None and c.converged
+    assert 0.9 * optimum_meco_s < c.tgo_s < 1.1 * optimum_meco_s
+    a = apsides(c.rp, c.vd, (d.planet.mu_ft3_s2, r_mean))
+    assert a.perigee_altitude_ft == pytest.approx(n.target.perigee_radius_ft - r_mean, abs=1.0)
+    assert a.apogee_altitude_ft == pytest.approx(n.target.apogee_radius_ft - r_mean, abs=1.0)
+
+
+def test_the_thesis_flies_the_numbers_its_definition_file_states():
+    n = THESIS
+    assert (n.first_guess_burn_s, n.target.altitude_gd_ft) == (280.0, 375_500.0)
+    assert n.vehicle == peg_thrust.PegVehicle(
+        C.THROTTLE_INITIAL * C.N_ENGINES * C.THRUST_VACUUM_LB,
+        C.ISP_S * C.G0_FPS2,
+        C.SENSED_ACCEL_LIMIT_G * C.G0_FPS2,
+    )
+    assert math.degrees(n.trim_gimbal_rad) == pytest.approx(-0.6567, abs=1e-3)
+    # the same case from the shipped definition knows the same numbers
+    assert peg_nominal.of_case(Case.nominal(load("thesis-tsto").definition)) == n
