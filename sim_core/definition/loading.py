@@ -262,7 +262,15 @@ def _strip(data: Any) -> Any:
     return data
 
 
-def digest(definition: Definition) -> str:
-    """SHA-256 of the canonical JSON of a resolved definition."""
-    text = json.dumps(canonical(definition), sort_keys=True, separators=(",", ":"))
+def digest(definition: Definition, omit: tuple[str, ...] = ()) -> str:
+    """SHA-256 of the canonical JSON of a resolved definition, without the keys `omit`
+    (dotted paths, e.g. a method's own section for a digest of what another method reads)."""
+    data = canonical(definition)
+    for path in omit:
+        *tables, key = path.split(".")
+        table = data
+        for name in tables:
+            table = table[name]
+        table.pop(key, None)
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()

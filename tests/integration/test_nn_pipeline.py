@@ -10,7 +10,7 @@ import pytest
 
 from service.cli import main
 from sim_core.methods.nn import guidance as nn_guidance
-from sim_core.methods.nn.model import content_digest, load_model, save_model
+from sim_core.methods.nn.model import content_digest, definition_digest, load_model, save_model
 from sim_core.sim.case import Case
 from worker import definitions
 from worker.campaign import CampaignDefinition
@@ -55,7 +55,8 @@ def test_training_lowers_every_networks_error(trained):
     model = load_model(path)
     assert model.meta["cases_attempted"] == CASES and model.meta["cases_converged"] >= CASES - 2
     assert model.meta["seed"] == 3 and model.meta["validation_cases"]
-    assert model.definition_sha256 == definitions.thesis().digest  # trained on thesis-tsto
+    # trained on thesis-tsto
+    assert model.definition_sha256 == definition_digest(definitions.thesis().definition)
     for name, net in model.nets.items():
         info = net.info
         assert 1 <= info["epochs"] <= EPOCHS, name

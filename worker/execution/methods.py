@@ -344,14 +344,15 @@ def run_pc_optimal(case: Case, s: MethodSettings, aero: AeroTables | None = None
 
 @cache
 def _thesis_digest() -> str:
-    """The digest of the thesis definition (what a case without a definition flies)."""
+    """The NN models' digest (`nn.model.definition_digest`) of the thesis definition (what a
+    case without a definition flies)."""
     from sim_core.definition import load
+    from sim_core.methods.nn.model import definition_digest
 
-    return load("thesis-tsto").digest
+    return definition_digest(load("thesis-tsto").definition)
 
 
 def _nn(case: Case, s: MethodSettings, aero: AeroTables | None, thesis: bool) -> FlightResult:
-    from sim_core.definition.loading import digest
     from sim_core.methods.nn.guidance import (
         THESIS,
         GuidanceFailed,
@@ -360,10 +361,10 @@ def _nn(case: Case, s: MethodSettings, aero: AeroTables | None, thesis: bool) ->
         fly_nn,
         model_path,
     )
-    from sim_core.methods.nn.model import ModelError, check_definition
+    from sim_core.methods.nn.model import ModelError, check_definition, definition_digest
 
     path = str(model_path(s.nn_model_path))
-    flown = _thesis_digest() if case.definition is None else digest(case.definition)
+    flown = _thesis_digest() if case.definition is None else definition_digest(case.definition)
     try:
         model = cached_model(path)
         check_definition(model, flown, path)

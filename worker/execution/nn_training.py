@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import sqlalchemy as sa
 
-from sim_core.methods.nn.model import EPOCHS, NNModel, train_model
+from sim_core.methods.nn.model import EPOCHS, NNModel, definition_digest, train_model
 from sim_core.methods.nn.training_set import NET1_SPACING_S, Trajectory, build_sets
 from sim_core.models import constants as C
 from sim_core.sim.case import Case
@@ -171,7 +171,7 @@ def optimize_training_cases(
         "failures": failures,
         "optimize_wall_time_s": time.perf_counter() - t0,
         "nominal_optimum_weight_lb": float(nominal_traj.weight_lb[-1]),
-        "definition_sha256": loaded.digest,
+        "definition_sha256": definition_digest(loaded.definition),
     }
     return trajs, nominal_traj, figures
 

@@ -31,6 +31,8 @@ from typing import Any
 import numpy as np
 
 import sim_core
+from sim_core.definition.loading import digest
+from sim_core.definition.model import Definition
 from sim_core.methods.nn.network import EPOCHS, CascadeNet, Scaling, train_lm
 from sim_core.methods.nn.training_set import (
     CLOSING_OUTPUTS,
@@ -194,7 +196,7 @@ class NNModel:
     pitch_fit_deg: np.ndarray  # cubic coefficients (numpy.polyval order) of pitch vs time [s]
     tube: DomainTube
     meta: dict[str, Any]
-    definition_sha256: str  # `sim_core.definition.load(...).digest` of its training cases
+    definition_sha256: str  # `definition_digest` of its training cases' definition
     content_sha256: str = ""  # of the file it was loaded from (not part of the content)
 
     def to_json(self) -> dict[str, Any]:
@@ -263,8 +265,21 @@ def load_model(path: str | Path) -> NNModel:
     return NNModel(nets, fit, tube, dict(raw["meta"]), definition, digest)
 
 
+DIGEST_OMITS = ("mission.steering.peg",)
+"""What a model's definition digest leaves out (`definition_digest`): PEG's own numbers, which
+neither the training (optimize's optima of the definition's cases) nor the NN's flight reads,
+so that a change to them keeps the models trained on the definition."""
+
+
+def definition_digest(definition: Definition) -> str:
+    """The digest a model records of the (resolved) definition it was trained on and is
+    checked against: `loading.digest` without DIGEST_OMITS."""
+    return digest(definition, DIGEST_OMITS)
+
+
 def check_definition(model: NNModel, definition_sha256: str, path: str | Path) -> None:
-    """ModelError unless the model was trained on the definition of this digest."""
+    """ModelError unless the model was trained on the definition of this digest
+    (`definition_digest`)."""
     if model.definition_sha256 != definition_sha256:
         raise ModelError(
             f"{path}: trained on definition {model.definition_sha256[:12]}, not on the one "

@@ -10,7 +10,7 @@ import pytest
 from sim_core.definition import load
 from sim_core.methods import pc
 from sim_core.methods.nn import guidance as nn_guidance
-from sim_core.methods.nn.model import load_model
+from sim_core.methods.nn.model import definition_digest, load_model
 from sim_core.methods.pc import GuidanceFailed
 from sim_core.sim import closed_loop, flight
 from sim_core.sim.case import Case
@@ -24,7 +24,7 @@ def model():
 
 
 def test_shipped_model_records_the_thesis_definition(model):
-    assert model.definition_sha256 == load("thesis-tsto").digest
+    assert model.definition_sha256 == definition_digest(load("thesis-tsto").definition)
     assert model.meta["cases_converged"] >= 100 and model.meta["seed"] == 431
     assert model.meta["nominal_optimum_weight_lb"] == pytest.approx(NOMINAL_OPTIMUM_LB, abs=1.0)
     for net in model.nets.values():

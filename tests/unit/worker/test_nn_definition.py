@@ -9,7 +9,12 @@ import pytest
 from cli import ascent
 
 from sim_core.methods.nn.guidance import MODELS
-from sim_core.methods.nn.model import check_definition, content_digest, load_model
+from sim_core.methods.nn.model import (
+    check_definition,
+    content_digest,
+    definition_digest,
+    load_model,
+)
 from sim_core.sim.case import Case
 from worker import definitions
 from worker.execution.methods import MethodSettings, RunFailed, run_method
@@ -31,11 +36,27 @@ def _model_file(tmp_path: Path, **changes: object) -> Path:
     return path
 
 
+def _thesis_digest() -> str:
+    return definition_digest(definitions.thesis().definition)
+
+
 @pytest.mark.parametrize("name", sorted(MODELS))
 def test_the_shipped_models_fly_the_thesis_definition(name):
     model = load_model(MODELS[name])
-    assert model.definition_sha256 == definitions.thesis().digest
-    check_definition(model, definitions.thesis().digest, MODELS[name])  # no error
+    assert model.definition_sha256 == _thesis_digest()
+    check_definition(model, _thesis_digest(), MODELS[name])  # no error
+
+
+def test_peg_numbers_do_not_touch_a_models_digest():
+    # PEG's own section is neither trained on nor flown by the NN: the models keep working
+    # when it changes (the thesis' file gained it after the shipped models were trained)
+    d = definitions.thesis().definition
+    steering = d.mission.steering
+    other = steering.model_copy(
+        update={"peg": steering.peg.model_copy(update={"first_guess_burn_s": 300.0})}
+    )
+    moved = d.model_copy(update={"mission": d.mission.model_copy(update={"steering": other})})
+    assert definition_digest(moved) == definition_digest(d)
 
 
 def test_a_model_of_another_definition_is_refused_naming_the_training_command(tmp_path):
@@ -58,4 +79,4 @@ def test_a_model_without_a_definition_digest_is_refused(tmp_path):
 
 def test_the_sim_core_version_no_longer_matters(tmp_path):
     other_release = _model_file(tmp_path, sim_core_version="0.0.0")
-    assert load_model(other_release).definition_sha256 == definitions.thesis().digest
+    assert load_model(other_release).definition_sha256 == _thesis_digest()
