@@ -26,7 +26,9 @@ Each cycle iterates, from the previous cycle's vgo less the thrust velocity sens
    at the radius |rp| (vis-viva and the angular momentum of the target orbit, e.g. the
    thesis' 50 x 100 nmi, ascending branch), so the apsides are right wherever the cutoff
    radius lands;
-6. vgo = vd - v - v_grav; converged when the change |vd - vp| < TOLERANCE.
+6. vgo = vd - v - v_grav, relaxed: vgo <- (1 - w) vgo + w (vd - v - v_grav) with w the
+   stage's `vgo_relaxation` (`peg.nominal`; 1: plain substitution, bit for bit the same as
+   without it); converged when the change |vd - vp| < TOLERANCE.
 
 The orbit plane is the current one (r x v): eq. 4.9 does not constrain the plane, and the
 flight model steers by pitch only (no yaw), so the plane is whatever the ascent makes it.
@@ -103,7 +105,15 @@ def _unit(a: Any) -> Any:
 
 
 def _iteration(
-    x: Any, vgo: Any, rd: Any, rp: Any, r_mid: Any, veh: Any, tgt: Any, planet: PlanetNumbers
+    x: Any,
+    vgo: Any,
+    rd: Any,
+    rp: Any,
+    r_mid: Any,
+    veh: Any,
+    tgt: Any,
+    relax: Any,
+    planet: PlanetNumbers,
 ) -> dict[str, Any]:
     """One PEG iteration (module docstring, steps 1-6), symbolic."""
     r, v = x[0:3], x[3:6]
@@ -138,8 +148,9 @@ def _iteration(
     rd = (rp_n + tgt[2] - h_p) * ir
     vmag, gam = target_velocity(tgt, rp_n, planet.mu_ft3_s2)
     vd = vmag * (ca.sin(gam) * ir + ca.cos(gam) * _unit(ca.cross(hn, ir)))
+    # (1 - w) vgo + w vgo_new: with w = 1 exactly 0 + vgo_new, the unrelaxed iterate's bits
     return {
-        "vgo": vd - v - v_grav,
+        "vgo": (1.0 - relax) * vgo + relax * (vd - v - v_grav),
         "rd": rd,
         "rp": rp,
         "r_mid": r_mid,
@@ -176,19 +187,21 @@ for _name, _n in _OUTPUTS:
 @cache
 def iterate_function() -> ca.Function:
     """ITERATIONS_PER_CALL PEG iterations, compiled: one input vector (x (8), vgo, rd, rp,
-    r_mid (3 each), vehicle (3), target (3), the planet's numbers (N_PLANET)) -> one output
+    r_mid (3 each), vehicle (3), target (3), the vgo relaxation w (1), the planet's numbers
+    (N_PLANET)) -> one output
     vector (_OUTPUTS of the last iteration, in order): one vector each way keeps the Python
     call overhead small."""
     return codegen.compiled_function("peg_iterate", _iterate_fn)
 
 
 def _iterate_fn() -> ca.Function:
-    p = ca.SX.sym("p", 8 + 12 + 6 + N_PLANET)
-    x, veh, tgt = p[0:8], p[20:23], p[23:26]
-    planet = PlanetNumbers.symbolic(p[26:])
+    p = ca.SX.sym("p", 8 + 12 + 7 + N_PLANET)
+    x, veh, tgt, relax = p[0:8], p[20:23], p[23:26], p[26]
+    planet = PlanetNumbers.symbolic(p[27:])
     out = {"vgo": p[8:11], "rd": p[11:14], "rp": p[14:17], "r_mid": p[17:20]}
     for _ in range(ITERATIONS_PER_CALL):
-        out = _iteration(x, out["vgo"], out["rd"], out["rp"], out["r_mid"], veh, tgt, planet)
+        z = (out["vgo"], out["rd"], out["rp"], out["r_mid"])
+        out = _iteration(x, *z, veh, tgt, relax, planet)
     return ca.Function("peg_iterate", [p], [ca.vertcat(*[out[k] for k, _ in _OUTPUTS])])
 
 
@@ -297,13 +310,15 @@ def cycle(
     planet: PlanetNumbers,
     dv_sensed: np.ndarray,
     max_iterations: int = MAX_ITERATIONS,
+    relaxation: float = 1.0,
 ) -> Cycle:
     """Iterate one PEG cycle from state x (8: r, v, W, t) and the previous cycle (module
-    docstring) until converged or max_iterations, on the planet; dv_sensed: the thrust
-    (non-gravitational) velocity [ft/s] gained since the previous cycle."""
+    docstring) until converged or max_iterations, on the planet, the vgo update relaxed by
+    `relaxation` (step 6); dv_sensed: the thrust (non-gravitational) velocity [ft/s] gained
+    since the previous cycle."""
     t = float(x[7])
     fn = iterate_function()
-    fixed = np.concatenate([vehicle.as_vector(), target.as_vector(), planet.vector()])
+    fixed = np.concatenate([vehicle.as_vector(), target.as_vector(), [relaxation], planet.vector()])
     z = np.concatenate([prev.vgo - dv_sensed, prev.rd, prev.rp, prev.r_mid])
     its = 0
     while True:

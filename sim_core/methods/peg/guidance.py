@@ -94,7 +94,14 @@ class PegGuidance:
         self.nominal = n = nominal
         first = peg_cycle.first_guess(x0, n.target, n.planet, n.first_guess_burn_s)
         c = peg_cycle.cycle(
-            x0, first, n.vehicle, n.target, n.planet, np.zeros(3), peg_cycle.MAX_ITERATIONS_FIRST
+            x0,
+            first,
+            n.vehicle,
+            n.target,
+            n.planet,
+            np.zeros(3),
+            peg_cycle.MAX_ITERATIONS_FIRST,
+            n.vgo_relaxation,
         )
         self.start, self.x_start = (c, x0) if _finite(c) else (first, x0)
         self.good: Cycle | None = c if c.converged else None
@@ -107,7 +114,14 @@ class PegGuidance:
         n = self.nominal
         dv, _, _ = peg_cycle.navigation(x, self.x_start, 0.0, n.planet)
         c = peg_cycle.cycle(
-            x, self.start, n.vehicle, n.target, n.planet, dv, self.options.max_iterations
+            x,
+            self.start,
+            n.vehicle,
+            n.target,
+            n.planet,
+            dv,
+            self.options.max_iterations,
+            n.vgo_relaxation,
         )
         if _finite(c):
             self.start, self.x_start = c, x

@@ -13,7 +13,9 @@ its engines' own Isp, its atmosphere): it meets them by re-cycling.
 - the first guess of the burn time: `[mission.steering.peg] first_guess_burn_s`, else
   `first_guess_burn_s`: the burn that gives the velocity the start needs without losses;
 - the engines' vacuum trim gimbal angle (no aero moment) of the vehicle's CG and gimbal
-  geometry (`trim`; a vehicle without a trim geometry: 0, the thrust along the body axis).
+  geometry (`trim`; a vehicle without a trim geometry: 0, the thrust along the body axis);
+- the relaxation of the cycle's vgo update (`vgo_relaxation`): 1 (plain substitution) for a
+  stage of initial thrust-to-weight >= 1, less below.
 
 The thesis (`thesis-tsto.toml`) states its first guess (280 s) and insertion aim (375,500 ft),
 the numbers PEG flew it with before definitions existed, so that its results stay bit for bit.
@@ -47,6 +49,7 @@ class PegNominal:
     planet: PlanetNumbers
     first_guess_burn_s: float
     trim_gimbal_rad: float
+    vgo_relaxation: float = 1.0
 
 
 def of_case(case: Case) -> PegNominal:
@@ -84,6 +87,7 @@ def of_case(case: Case) -> PegNominal:
         planet,
         burn_s,
         trim_gimbal_rad(vehicle_numbers.from_definition(d.vehicle)),
+        vgo_relaxation(checks.budget(d).thrust_to_weight),
     )
 
 
@@ -127,6 +131,21 @@ def first_guess_burn_s(d: Definition, vehicle: PegVehicle) -> float:
     if d.vehicle.propellant_limit_enforced:
         dv_fps = min(dv_fps, b.ideal_delta_v_fps)
     return peg_thrust.burn_time(vehicle, d.vehicle.mass_initial_lb / C.G0_FPS2, dv_fps)
+
+
+def vgo_relaxation(thrust_to_weight: float) -> float:
+    """The relaxation w of the PEG cycle's vgo update (`peg.cycle`, step 6) for a stage of
+    this initial thrust-to-weight (vacuum thrust at the initial throttle over the local
+    weight, `checks.budget`). The update vgo = vd - v - v_grav feeds back through the burn
+    time: v_grav ~ g T and dT / d|vgo| ~ 1 / a, so plain substitution multiplies a vgo error
+    by about -k, k = g / a0 = 1 / (T/W). With T/W >= 1 (k <= 1) it contracts: w = 1 (the
+    thesis' stage, T/W 1.25). Below, it oscillates (the Centaur-class stage, T/W 0.43:
+    vgo flips between ~15,000 and ~28,000 ft/s); w = 2 / (2 + k) takes the factor of that
+    mode, 1 - w (1 + k), and of a mode with none, 1 - w, to the same size k / (2 + k) < 1."""
+    if thrust_to_weight >= 1.0:
+        return 1.0
+    k = 1.0 / thrust_to_weight
+    return 2.0 / (2.0 + k)
 
 
 def trim_gimbal_rad(n: vehicle_numbers.VehicleNumbers) -> float:
