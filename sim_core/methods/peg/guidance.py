@@ -100,7 +100,7 @@ class PegGuidance:
             n.target,
             n.planet,
             np.zeros(3),
-            peg_cycle.MAX_ITERATIONS_FIRST,
+            iterations(peg_cycle.MAX_ITERATIONS_FIRST, n),
             n.vgo_relaxation,
         )
         self.start, self.x_start = (c, x0) if _finite(c) else (first, x0)
@@ -120,7 +120,7 @@ class PegGuidance:
             n.target,
             n.planet,
             dv,
-            self.options.max_iterations,
+            iterations(self.options.max_iterations, n),
             n.vgo_relaxation,
         )
         if _finite(c):
@@ -138,6 +138,14 @@ class PegGuidance:
             f"not converged in {c.iterations} iterations "
             f"(|vd - vp| = {c.error_fps:.3g} ft/s): last good command held",
         )
+
+
+def iterations(max_iterations: int, nominal: PegNominal) -> int:
+    """A cycle's iteration limit for the nominal's vgo relaxation w: max_iterations / w
+    (rounded up; w = 1: max_iterations itself). A relaxed update moves w of the way per
+    iteration: the Centaur-class stage (w 0.46) stalled at |vd - vp| ~ 0.05 ft/s, above the
+    0.02 ft/s tolerance, with 9 iterations a cycle, and converges with 15."""
+    return math.ceil(max_iterations / nominal.vgo_relaxation)
 
 
 def _finite(c: Cycle) -> bool:
