@@ -23,7 +23,8 @@ from sim_core.sim.case import Case
 from worker.execution.methods import METHODS
 
 THESIS = "thesis-tsto"  # the default definition: the thesis' vehicle and mission
-DEFINITION_METHODS = ("openloop", "optimize", "pc", "pc-optimal")  # fly another definition
+# the methods that fly another definition
+DEFINITION_METHODS = ("openloop", "optimize", "pc", "pc-optimal", "peg", "peg-delayed")
 
 Source = str | dict[str, Any]
 

@@ -35,3 +35,11 @@ class Guidance(Section):
     pc_optimal_burn_guess_s: float | None = Field(
         None, gt=0.0, description="pc-optimal: burn time of its nominal solve's first guess"
     )
+    peg_first_guess_burn_s: float | None = Field(
+        None, gt=0.0, description="PEG: first guess of the burn time to MECO"
+    )
+    peg_insertion_altitude_gd_ft: float | None = Field(
+        None,
+        description="PEG: the geodetic altitude the cutoff is aimed at (within the target's "
+        "altitude_gd_range)",
+    )

@@ -69,8 +69,8 @@ def _build_constant_aero_pc() -> None:
 
 
 CONSTANT_AERO_LIBRARIES = ("chunk_table", "meco_table", "outputs_table")
-"""The flight model's libraries `_build_constant_aero` compiles (keyed by the digest; the
-NLP's are `table_nlp.LIBRARIES`)."""
+"""The alpha-table flight model's libraries `_build_constant_aero` compiles (keyed by the
+digest; the NLP's are `table_nlp.LIBRARIES`)."""
 
 
 def missing_constant_aero(nlp_forms: Sequence[bool] = (False, True)) -> dict[str, str]:
