@@ -169,6 +169,12 @@ class CampaignDefinition(BaseModel):
             raise ValidationError.from_exception_data(cls.__name__, errors)
         return out
 
+    def _refusal(self, method: str, d: Definition) -> str | None:
+        """Why `method` cannot fly the definition with its settings (`definitions.refusal`)."""
+        return definitions.refusal(
+            method, d, self.definition_sha256, self.run_settings_json(method)
+        )
+
     def run_settings_json(self, method: str) -> dict[str, Any]:
         """The settings `method` flies with (JSON values): the shared ones, its own over them."""
         return self.settings.model_dump(mode="json") | self.method_settings.get(method, {})
@@ -227,7 +233,7 @@ class CampaignDefinition(BaseModel):
                 input=m,
             )
             for i, m in enumerate(self.methods)
-            if (reason := definitions.refusal(m, d, self.definition_sha256)) is not None
+            if (reason := self._refusal(m, d)) is not None
         ]
         if errors:
             raise ValidationError.from_exception_data(type(self).__name__, errors)

@@ -23,7 +23,10 @@ from sim_core.sim.case import Case
 from worker.execution.methods import METHODS
 
 THESIS = "thesis-tsto"  # the default definition: the thesis' vehicle and mission
-DEFINITION_METHODS = ("openloop", "optimize")  # the methods that fly another definition so far
+# the methods that fly another definition so far ("nn" waits for pc's and pc-optimal's inner
+# loops, its re-target and domain guard, to fly one)
+DEFINITION_METHODS = ("openloop", "optimize", "nn-thesis")
+NN_METHODS = ("nn", "nn-thesis")  # they fly a model trained on the definition (`nn_refusal`)
 
 Source = str | dict[str, Any]
 
@@ -106,18 +109,46 @@ def nominal_case(definition: Definition, digest: str) -> Case | None:
     return None if is_thesis(digest) else Case.nominal(definition)
 
 
-def refusal(method: str, definition: Definition, digest: str) -> str | None:
-    """Why `method` cannot fly the definition (naming what), None if it can."""
-    if is_thesis(digest):
-        return None
-    if method not in DEFINITION_METHODS:
+def refusal(
+    method: str, definition: Definition, digest: str, settings: dict[str, Any] | None = None
+) -> str | None:
+    """Why `method` cannot fly the definition (naming what), None if it can; `settings`: the
+    run's (`CampaignDefinition.run_settings_json`; None: the defaults), for the NN model."""
+    if not is_thesis(digest) and method not in DEFINITION_METHODS:
         return (
             f"it flies only the thesis definition ({THESIS}) so far; another definition "
             f"flies with {', '.join(DEFINITION_METHODS)}"
         )
+    if method in NN_METHODS and (reason := nn_refusal(digest, settings)) is not None:
+        return reason
+    if is_thesis(digest):
+        return None
     try:
         Case.nominal(definition).check_compiled()
     except ValueError as exc:
+        return str(exc)
+    return None
+
+
+def nn_refusal(digest: str, settings: dict[str, Any] | None = None) -> str | None:
+    """Why nn / nn-thesis cannot fly the definition of `digest` with the model of `settings`
+    (`nn_model_path`; None: the shipped model trained on it): no shipped model is, or the
+    model given records another definition (read cheaply: the file is verified when flown;
+    one that cannot be read is left to the run to refuse)."""
+    from sim_core.methods.nn.guidance import model_path
+    from sim_core.methods.nn.model import ModelError, check_recorded, recorded_definition
+
+    given = (settings or {}).get("nn_model_path")
+    try:
+        path = model_path(given, digest)
+    except ModelError as exc:
+        return str(exc)
+    recorded = recorded_definition(path)
+    if given is None or recorded is None:
+        return None
+    try:
+        check_recorded(recorded, digest, given)
+    except ModelError as exc:
         return str(exc)
     return None
 

@@ -89,7 +89,7 @@ def _definition_case(args: argparse.Namespace) -> Case | None:
         loaded = resolve(args.vehicle or THESIS, args.mission, files=True)
     except DefinitionError as exc:
         raise UserError(f"--vehicle / --mission: {exc.errors[0]}") from None
-    reason = refusal(args.method, loaded.definition, loaded.digest)
+    reason = refusal(args.method, loaded.definition, loaded.digest, {"nn_model_path": args.model})
     if reason is not None:
         raise UserError(f"--method {args.method}: {reason}")
     return nominal_case(loaded.definition, loaded.digest) or Case()

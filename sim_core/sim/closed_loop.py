@@ -132,10 +132,11 @@ def segments_result(
     log: list[dict[str, Any]],
     step_s: float,
     t_start: float,
+    frame: results.SummaryFrame = results.THESIS_FRAME,
 ) -> results.FlightResult:
     """Concatenate the outer-loop segments (each one's first state is the previous one's
-    last) into a FlightResult; histories with the pitch held in each segment, or flown at
-    each state (`fly_law`'s pitches)."""
+    last) into a FlightResult judged in `frame` (`results.frame_of(case)`); histories with
+    the pitch held in each segment, or flown at each state (`fly_law`'s pitches)."""
     model = flight.pitch_model(aero)
     states, hists = [], []
     for k, (s, pitch) in enumerate(segments):
@@ -157,6 +158,7 @@ def segments_result(
         hist,
         time.perf_counter() - t_start,
         {"step_s": step_s, "guidance": log},
+        frame,
     )
 
 

@@ -78,8 +78,9 @@ class MethodSettings(BaseModel):
     )
     nn_model_path: str | None = Field(
         None,
-        description="nn / nn-thesis model: a shipped model's name (default, thesis-1sigma) or a "
-        "file of `ascent nn train`; default: the shipped default",
+        description="nn / nn-thesis model: a shipped model's name (default, thesis-1sigma, "
+        "centaur-gto, simple-vacuum) or a file of `ascent nn train`; default: the shipped model "
+        "trained on the definition flown (the thesis': default)",
     )
     peg_delay_dynamic_pressure_psf: float = Field(
         25.0,
@@ -362,9 +363,9 @@ def _nn(case: Case, s: MethodSettings, aero: AeroTables | None, thesis: bool) ->
     )
     from sim_core.methods.nn.model import ModelError, check_definition
 
-    path = str(model_path(s.nn_model_path))
     flown = _thesis_digest() if case.definition is None else digest(case.definition)
     try:
+        path = str(model_path(s.nn_model_path, flown))
         model = cached_model(path)
         check_definition(model, flown, path)
     except ModelError as exc:

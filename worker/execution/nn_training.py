@@ -27,6 +27,7 @@ import sqlalchemy as sa
 from sim_core.methods.nn.model import EPOCHS, NNModel, train_model
 from sim_core.methods.nn.training_set import NET1_SPACING_S, Trajectory, build_sets
 from sim_core.models import constants as C
+from sim_core.sim import results
 from sim_core.sim.case import Case
 from sim_core.uncertainty.dispersions import TABLE_5_1_LEGACY, Dispersions, Distribution
 from worker import definitions
@@ -106,7 +107,8 @@ def optimize_training_cases(
     mission: definitions.Source | None = None,
 ) -> tuple[list[Trajectory], Trajectory, dict[str, Any]]:
     """Step 1-2 of the module docstring -> (trajectories of the converged cases in case order,
-    the nominal optimum's trajectory, figures, with the definition's digest)."""
+    the nominal optimum's trajectory, figures, with the definition's digest and its planet's
+    (mu, mean radius) the apsides are measured on, None for the thesis')."""
     work_dir = Path(work_dir)
     work_dir.mkdir(parents=True, exist_ok=True)
     url = f"sqlite:///{(work_dir / 'nn-training.db').resolve()}"
@@ -172,6 +174,7 @@ def optimize_training_cases(
         "optimize_wall_time_s": time.perf_counter() - t0,
         "nominal_optimum_weight_lb": float(nominal_traj.weight_lb[-1]),
         "definition_sha256": loaded.digest,
+        "planet": results.frame_of(case or Case()).planet,
     }
     return trajs, nominal_traj, figures
 
@@ -195,12 +198,13 @@ def train_pipeline(
         work_dir, cases, seed, workers, sigma_scale, log, vehicle, mission
     )
     trained_on = figures.pop("definition_sha256")
+    planet = figures.pop("planet")
     if len(trajs) < 2:
         raise RuntimeError(
             f"only {len(trajs)} training case(s) converged: " + "; ".join(figures["failures"])
         )
     spacing_s = NET1_SPACING_S if net1_spacing_s is None else net1_spacing_s
-    sets = build_sets(trajs, seed, spacing_s)
+    sets = build_sets(trajs, seed, spacing_s, planet=planet)
     if log:
         log(
             f"training sets from {len(trajs)} cases: "

@@ -69,14 +69,16 @@ import numpy as np
 
 from sim_core.compiled import codegen
 from sim_core.methods import pc, pc_optimal
-from sim_core.methods.nn.model import NNModel, load_model
+from sim_core.methods.nn.model import RETRAIN, ModelError, NNModel, load_model, recorded_definition
 from sim_core.methods.nn.training_set import GUIDANCE_INTERVAL_S, SWITCH_TIME_TO_GO_S
 from sim_core.methods.pc.sequence import Z_SCALE
 from sim_core.models import constants as C
+from sim_core.models import planet_numbers
 from sim_core.models.aero import AeroTables
 from sim_core.models.atmosphere import profile
 from sim_core.models.dynamics import N_STATE, kinematics
 from sim_core.models.orbit import apsides_expr
+from sim_core.models.planet_numbers import PlanetNumbers
 from sim_core.sim import flight, results
 from sim_core.sim.case import Case
 from sim_core.sim.closed_loop import (
@@ -88,21 +90,43 @@ from sim_core.sim.closed_loop import (
 )
 from sim_core.sim.results import HANDOVER_KEY
 
-DEFAULT_MODEL_PATH = Path(__file__).parents[2] / "data" / "nn_model_default.json"
+DATA_DIR = Path(__file__).parents[2] / "data"
+DEFAULT_MODEL_PATH = DATA_DIR / "nn_model_default.json"
+SHIPPED_MODELS = "nn_*.json"  # the shipped model files in DATA_DIR
 # the shipped models by name (README: their training commands): "default", trained on the
-# Table 5.1 initial-state sigmas x 2 (wide enough for the stress preset), and the thesis' own
-# training domain (sigmas x 1), kept for nn-thesis comparisons
+# Table 5.1 initial-state sigmas x 1.5 (wide enough for the stress preset), the thesis' own
+# training domain (sigmas x 1), kept for nn-thesis comparisons, and one per other shipped
+# definition (sim_core/data/definitions), trained about its own nominal
 MODELS = {
     "default": DEFAULT_MODEL_PATH,
-    "thesis-1sigma": Path(__file__).parents[2] / "data" / "nn_thesis_1sigma.json",
+    "thesis-1sigma": DATA_DIR / "nn_thesis_1sigma.json",
+    "centaur-gto": DATA_DIR / "nn_centaur_gto.json",
+    "simple-vacuum": DATA_DIR / "nn_simple_vacuum.json",
 }
 
 
-def model_path(name_or_path: str | Path | None) -> Path:
-    """A shipped model's file by its MODELS name, else the path itself (None: the default)."""
-    if name_or_path is None:
+def model_path(name_or_path: str | Path | None, definition_sha256: str | None = None) -> Path:
+    """A shipped model's file by its MODELS name, else the path itself; None: the shipped
+    model of the definition of `definition_sha256` (`shipped_model_for`; without a digest,
+    the thesis' default), ModelError naming the training command when none is shipped."""
+    if name_or_path is not None:
+        return MODELS.get(str(name_or_path), Path(name_or_path))
+    if definition_sha256 is None:
         return DEFAULT_MODEL_PATH
-    return MODELS.get(str(name_or_path), Path(name_or_path))
+    found = shipped_model_for(definition_sha256)
+    if found is None:
+        raise ModelError(
+            f"no shipped model is trained on definition {definition_sha256[:12]}: train one "
+            f"with `{RETRAIN}` and fly it as nn_model_path (ascent fly --model)"
+        )
+    return found
+
+
+def shipped_model_for(definition_sha256: str) -> Path | None:
+    """The shipped model trained on the definition of this digest: the first shipped model
+    file (SHIPPED_MODELS, the default first, then by name) that records it; None if none."""
+    files = sorted(DATA_DIR.glob(SHIPPED_MODELS), key=lambda p: (p != DEFAULT_MODEL_PATH, p.name))
+    return next((p for p in files if recorded_definition(p) == definition_sha256), None)
 
 
 FEASIBILITY_BOUND_DEG = 10.0
@@ -144,14 +168,18 @@ def cached_model(path: str | Path) -> NNModel:
 
 @cache
 def features_function() -> ca.Function:
-    """state -> (v_R [ft/s], h_gd [ft], gamma_R [deg], W [lb], perigee, apogee [nmi])."""
+    """(state, the planet's numbers `PlanetNumbers.vector()`) -> (v_R [ft/s], h_gd [ft],
+    gamma_R [deg], W [lb], perigee, apogee [nmi] above the mean radius, eq. 3.1)."""
     return codegen.compiled_function("nn_features", _features_fn)
 
 
 def _features_fn() -> ca.Function:
     x = ca.SX.sym("x", N_STATE)
-    k = kinematics(x, ca.DM.zeros(profile.N_CHANNELS))  # no wind: v_R is Earth-relative
-    per, apo, _, _ = apsides_expr(x[0:3], x[3:6])
+    pv = ca.SX.sym("planet", planet_numbers.N_NUMBERS)
+    planet = PlanetNumbers.symbolic(pv)
+    k = kinematics(x, ca.DM.zeros(profile.N_CHANNELS), planet)  # no wind: v_R Earth-relative
+    radius_mean = 0.5 * (planet.radius_equatorial_ft + planet.radius_polar_ft)  # eq. 3.1
+    per, apo, _, _ = apsides_expr(x[0:3], x[3:6], planet.mu_ft3_s2, radius_mean)
     out = ca.vertcat(
         k.v_r_fps,
         k.altitude_gd_ft,
@@ -160,12 +188,13 @@ def _features_fn() -> ca.Function:
         per / C.FT_PER_NMI,
         apo / C.FT_PER_NMI,
     )
-    return ca.Function("nn_features", [x], [out])
+    return ca.Function("nn_features", [x, pv], [out])
 
 
-def features(x: np.ndarray) -> np.ndarray:
-    """The networks' inputs of a state: net 1's four, then net 2's two (module docstring)."""
-    return np.asarray(features_function()(x)).ravel()
+def features(x: np.ndarray, planet: np.ndarray) -> np.ndarray:
+    """The networks' inputs of a state on the planet of numbers `planet`
+    (`PlanetNumbers.vector()`): net 1's four, then net 2's two (module docstring)."""
+    return np.asarray(features_function()(x, planet)).ravel()
 
 
 def fly_nn(
@@ -183,6 +212,7 @@ def fly_nn(
         pc.nominal_solution(aero)  # inner loop built once per process (not timed)
     t_start = time.perf_counter()
     p_true = flight.split_parameters(case.parameters())
+    planet = case.planet_numbers().vector()
     nets = model.nets
     fit = tuple(float(c) for c in model.pitch_fit_deg)
     dtg = GUIDANCE_INTERVAL_S
@@ -229,7 +259,7 @@ def fly_nn(
 
     for _ in range(MAX_INTERVALS):
         t = float(x[7])
-        f = features(x)
+        f = features(x, planet)
         pitch1, tgo = (float(v) for v in nets["net1"](f[None, :4])[0])
         entry: dict[str, Any] = {"time_s": t, "predicted_time_to_go_s": tgo}
         if phase == "net1" and tgo <= SWITCH_TIME_TO_GO_S:
@@ -307,7 +337,8 @@ def fly_nn(
         raise ended_before_meco(
             case, end, x, where, {} if handover_s is None else {HANDOVER_KEY: handover_s}
         )
-    r = segments_result(method, segments, end, p_true, aero, log, step_s, t_start)
+    frame = results.frame_of(case)
+    r = segments_result(method, segments, end, p_true, aero, log, step_s, t_start, frame)
     if handover_s is None:
         return r
     return r.model_copy(update={"details": r.details | {HANDOVER_KEY: handover_s}})

@@ -24,7 +24,7 @@ import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -263,11 +263,39 @@ def load_model(path: str | Path) -> NNModel:
     return NNModel(nets, fit, tube, dict(raw["meta"]), definition, digest)
 
 
+def recorded_definition(path: str | Path) -> str | None:
+    """The definition digest a model file records, read without verifying the file (cheap:
+    to choose or refuse a model before loading it); None for a file that cannot be read."""
+    p = Path(path)
+    try:
+        st = p.stat()
+    except OSError:
+        return None
+    return _recorded(str(p), st.st_mtime_ns, st.st_size)
+
+
+@lru_cache(maxsize=32)
+def _recorded(path: str, mtime_ns: int, size: int) -> str | None:
+    """recorded_definition(path); the file's mtime and size are part of the cache key only."""
+    try:
+        raw = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    digest = raw.get("definition_sha256") if isinstance(raw, dict) else None
+    return digest if isinstance(digest, str) else None
+
+
 def check_definition(model: NNModel, definition_sha256: str, path: str | Path) -> None:
     """ModelError unless the model was trained on the definition of this digest."""
-    if model.definition_sha256 != definition_sha256:
+    check_recorded(model.definition_sha256, definition_sha256, path)
+
+
+def check_recorded(recorded_sha256: str, definition_sha256: str, path: str | Path) -> None:
+    """ModelError unless the definition digest a model file records (`recorded_definition`)
+    is this one."""
+    if recorded_sha256 != definition_sha256:
         raise ModelError(
-            f"{path}: trained on definition {model.definition_sha256[:12]}, not on the one "
+            f"{path}: trained on definition {recorded_sha256[:12]}, not on the one "
             f"flown ({definition_sha256[:12]}): train a model for it with `{RETRAIN}`"
         )
 

@@ -31,6 +31,7 @@ SWITCH_TIME_TO_GO_S = 10.0  # thesis 4.3.1: net 2 and the closing net take over 
 GUIDANCE_INTERVAL_S = 1.0  # thesis 4.3.3
 NET1_SPACING_S = 10.0  # ~28 pairs per 280 s trajectory: ~3,000 from 100 cases (thesis)
 NET2_PER_CASE = 10  # ~1,000 pairs from 100 cases (thesis)
+Planet = tuple[float, float] | None  # (mu [ft^3/s^2], mean radius [ft]); None: the thesis'
 NET1_INPUTS = ("velocity_r_fps", "altitude_gd_ft", "flight_path_r_deg", "weight_lb")
 NET1_OUTPUTS = ("pitch_r_deg", "time_to_go_s")
 NET2_INPUTS = ("perigee_altitude_nmi", "apogee_altitude_nmi")
@@ -65,11 +66,12 @@ class Trajectory:
         tc = np.minimum(t + 0.5 * GUIDANCE_INTERVAL_S, self.meco_time_s)
         return np.interp(tc, self.time_s, self.pitch_r_deg)
 
-    def apsides_nmi(self, idx: np.ndarray) -> np.ndarray:
-        """(perigee, apogee) altitudes [nmi] at the history points idx (eq. 3.1)."""
+    def apsides_nmi(self, idx: np.ndarray, planet: Planet = None) -> np.ndarray:
+        """(perigee, apogee) altitudes [nmi] at the history points idx (eq. 3.1) on `planet`
+        (mu [ft^3/s^2], mean radius [ft]; None: the thesis')."""
         out = []
         for i in idx:
-            a = apsides(self.position_eci_ft[i], self.velocity_eci_fps[i])
+            a = apsides(self.position_eci_ft[i], self.velocity_eci_fps[i], planet)
             out.append((a.perigee_altitude_ft / C.FT_PER_NMI, a.apogee_altitude_ft / C.FT_PER_NMI))
         return np.array(out)
 
@@ -112,8 +114,10 @@ def build_sets(
     seed: int,
     net1_spacing_s: float = NET1_SPACING_S,
     net2_per_case: int = NET2_PER_CASE,
+    planet: Planet = None,
 ) -> dict[str, TrainingSet]:
-    """The three training sets {"net1", "net2", "closing"} of thesis 4.3.1 (module doc)."""
+    """The three training sets {"net1", "net2", "closing"} of thesis 4.3.1 (module doc), the
+    apsides on `planet` (`results.SummaryFrame.planet` of the trajectories' definition)."""
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2,)))
     net1, net2, closing = [], [], []
     for k, tr in enumerate(trajectories):
@@ -122,7 +126,7 @@ def build_sets(
         net1.append((tr.net1_inputs_at(t1), np.column_stack([tr.pitch_command_at(t1), tf - t1]), k))
         # last seconds: apsides at the history points, then interpolated (thesis 4.3.1)
         last = np.flatnonzero(tr.time_s >= tf - SWITCH_TIME_TO_GO_S - GUIDANCE_INTERVAL_S)
-        aps = tr.apsides_nmi(last)
+        aps = tr.apsides_nmi(last, planet)
         t2 = (
             tf
             - SWITCH_TIME_TO_GO_S

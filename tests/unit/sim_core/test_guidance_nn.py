@@ -53,7 +53,7 @@ def test_tube_distance_small_on_the_nominal_path_and_large_off_it(model):
     r = nn_guidance.fly_nn(Case(), model)
     distances = [e["domain"] for e in r.details["guidance"] if "domain" in e]
     assert len(distances) > 200 and max(distances) < 0.1  # (training samples start 0-10 s in)
-    f = nn_guidance.features(Case().initial_state())
+    f = nn_guidance.features(Case().initial_state(), Case().planet_numbers().vector())
     far = f[:4] + np.array([0.0, 400_000.0, 0.0, 0.0])  # 400 kft above any training state
     assert model.tube.distance(far) > nn_guidance.DOMAIN_LIMIT
 
