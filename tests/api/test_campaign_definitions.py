@@ -101,7 +101,7 @@ def test_vehicles_lists_the_shipped_definitions(client):
     thesis = by["thesis-tsto"]
     assert thesis["definition_sha256"] == definitions.thesis().digest
     assert thesis["mass_initial_lb"] == 304863.0 and "pc" in thesis["methods"]
-    assert by["centaur-gto"]["methods"] == ["openloop", "optimize"]  # so far
+    assert by["centaur-gto"]["methods"] == ["openloop", "optimize", "nn-thesis"]  # so far
 
 
 def test_a_campaign_stored_without_a_definition_loads_as_the_thesis(client):
