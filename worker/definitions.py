@@ -8,7 +8,8 @@ definitions and aero tables only). With a `mission`, the planet and the
 vehicle are the vehicle source's and the mission is the mission source's.
 
 What flies: the thesis' definition (digest `thesis().digest`) every method; another one the
-`DEFINITION_METHODS`, if the compiled code takes its numbers (`Case.check_compiled`).
+`DEFINITION_METHODS`, if the compiled code takes its numbers (`Case.check_compiled`); the
+NN methods only with a model trained on the definition (`nn_refusal`).
 """
 
 from dataclasses import dataclass

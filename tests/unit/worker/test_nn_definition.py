@@ -92,10 +92,11 @@ def test_the_default_model_is_the_shipped_one_trained_on_the_definition(name):
 def test_a_definition_without_a_model_is_refused_at_submit_naming_the_training_command():
     lighter = definitions.resolve(_lighter())
     assert shipped_model_for(lighter.digest) is None
-    for method in ("nn", "nn-thesis"):
-        reason = definitions.refusal(method, lighter.definition, lighter.digest)
-        assert reason is not None and "no shipped model is trained on" in reason
-        assert RETRAIN in reason
+    reason = definitions.refusal("nn-thesis", lighter.definition, lighter.digest)
+    assert reason is not None and "no shipped model is trained on" in reason
+    assert RETRAIN in reason
+    nn = definitions.refusal("nn", lighter.definition, lighter.digest)
+    assert nn is not None and "only the thesis definition" in nn  # nn: the thesis' only
     with pytest.raises(ValidationError, match="nn-thesis cannot fly lighter") as exc:
         CampaignDefinition.model_validate(
             {"cases": 2, "methods": ["optimize", "nn-thesis"], "vehicle": _lighter()}
