@@ -7,8 +7,10 @@ the API may not (a server's files are not the client's: inline tables reference 
 definitions and aero tables only). With a `mission`, the planet and the
 vehicle are the vehicle source's and the mission is the mission source's.
 
-What flies: the thesis' definition (digest `thesis().digest`) every method; another one the
-`DEFINITION_METHODS`, if the compiled code takes its numbers (`Case.check_compiled`).
+What flies: the thesis' definition (digest `thesis().digest`) every method; another one every
+built-in method (`DEFINITION_METHODS`; a plug-in flies the thesis only), if the compiled code
+takes its numbers (`Case.check_compiled`); the NN methods only with a model trained on the
+definition (`nn_refusal`).
 """
 
 from dataclasses import dataclass
@@ -23,8 +25,18 @@ from sim_core.sim.case import Case
 from worker.execution.methods import METHODS
 
 THESIS = "thesis-tsto"  # the default definition: the thesis' vehicle and mission
-# the methods that fly another definition
-DEFINITION_METHODS = ("openloop", "optimize", "pc", "pc-optimal", "peg", "peg-delayed")
+# the methods that fly another definition (the NN ones with a model trained on it: `nn_refusal`)
+DEFINITION_METHODS = (
+    "openloop",
+    "optimize",
+    "pc",
+    "pc-optimal",
+    "peg",
+    "peg-delayed",
+    "nn",
+    "nn-thesis",
+)
+NN_METHODS = ("nn", "nn-thesis")  # they fly a model trained on the definition (`nn_refusal`)
 
 Source = str | dict[str, Any]
 
@@ -107,18 +119,46 @@ def nominal_case(definition: Definition, digest: str) -> Case | None:
     return None if is_thesis(digest) else Case.nominal(definition)
 
 
-def refusal(method: str, definition: Definition, digest: str) -> str | None:
-    """Why `method` cannot fly the definition (naming what), None if it can."""
+def refusal(
+    method: str, definition: Definition, digest: str, settings: dict[str, Any] | None = None
+) -> str | None:
+    """Why `method` cannot fly the definition (naming what), None if it can; `settings`: the
+    run's (`CampaignDefinition.run_settings_json`; None: the defaults), for the NN model."""
+    if not is_thesis(digest) and method not in DEFINITION_METHODS:
+        return (
+            f"it flies only the thesis definition ({THESIS}); another definition flies "
+            f"with the built-in methods ({', '.join(DEFINITION_METHODS)})"
+        )
+    if method in NN_METHODS and (reason := nn_refusal(digest, settings)) is not None:
+        return reason
     if is_thesis(digest):
         return None
-    if method not in DEFINITION_METHODS:
-        return (
-            f"it flies only the thesis definition ({THESIS}) so far; another definition "
-            f"flies with {', '.join(DEFINITION_METHODS)}"
-        )
     try:
         Case.nominal(definition).check_compiled()
     except ValueError as exc:
+        return str(exc)
+    return None
+
+
+def nn_refusal(digest: str, settings: dict[str, Any] | None = None) -> str | None:
+    """Why nn / nn-thesis cannot fly the definition of `digest` with the model of `settings`
+    (`nn_model_path`; None: the shipped model trained on it): no shipped model is, or the
+    model given records another definition (read cheaply: the file is verified when flown;
+    one that cannot be read is left to the run to refuse)."""
+    from sim_core.methods.nn.guidance import model_path
+    from sim_core.methods.nn.model import ModelError, check_recorded, recorded_definition
+
+    given = (settings or {}).get("nn_model_path")
+    try:
+        path = model_path(given, digest)
+    except ModelError as exc:
+        return str(exc)
+    recorded = recorded_definition(path)
+    if given is None or recorded is None:
+        return None
+    try:
+        check_recorded(recorded, digest, given)
+    except ModelError as exc:
         return str(exc)
     return None
 

@@ -1,6 +1,7 @@
 """`campaign run --vehicle V [--mission M]` as a user runs it (real subprocesses, a real
 SQLite file): a variant of the thesis from a file flies openloop and optimize and its report
-carries the definition; a method that cannot fly a definition is one line naming it (exit 2)."""
+carries the definition; a method that cannot fly a definition (an NN method without a model
+trained on it) is one line naming it (exit 2)."""
 
 import json
 from pathlib import Path
@@ -56,15 +57,15 @@ def test_a_method_that_cannot_fly_is_one_line_naming_it(tmp_path):
         "campaign",
         "run",
         "--vehicle",
-        "centaur-gto",
+        str(_higher(tmp_path)),
         "--methods",
-        "pc",
+        "nn",
         *sa,
         tmp_path=tmp_path,
     )
     assert rc == 2 and len(err.strip().splitlines()) == 1, err
-    assert "field methods.0: pc cannot fly centaur-gto" in err
-    assert "only the thesis definition" in err
+    assert "field methods.0: nn cannot fly higher" in err
+    assert "ascent nn train --vehicle" in err  # no model is trained on the variant
     rc, _, err = run(
         "campaign",
         "run",

@@ -18,6 +18,8 @@ from sim_core.definition import shipped_names
 from sim_core.definition.loading import shipped_dir
 from worker import definitions
 from worker.campaign import CampaignDefinition
+from worker.definitions import DEFINITION_METHODS
+from worker.execution.methods import METHODS
 from worker.store.db import Campaign, CaseRow, make_engine
 
 LIGHTER_LB = 300_000.0  # the thesis' 304,863 lb less some: a runtime number of the vehicle
@@ -76,14 +78,12 @@ def test_a_variant_flies_openloop_and_optimize_and_is_stored_and_exported(tmp_pa
 
 def test_what_cannot_fly_is_a_422_naming_the_method_and_why(client):
     url = "/api/v1/campaigns"
-    gto = problem(client.post(url, json={"cases": 2, "vehicle": "centaur-gto"}), 422)
-    first = gto["errors"][0]  # the default methods: optimize flies it, pc (the next) not yet
-    assert first["loc"] == ["body", "methods", 1], gto
-    assert first["msg"].startswith("pc cannot fly centaur-gto")
-    assert "only the thesis definition" in first["msg"] and "pc cannot" in gto["detail"]
-    pc = problem(client.post(url, json={"cases": 2, "methods": ["pc"], "vehicle": _lighter()}), 422)
-    assert pc["errors"][0]["loc"] == ["body", "methods", 0]
-    assert "pc cannot fly lighter" in pc["detail"] and "only the thesis definition" in pc["detail"]
+    body = {"cases": 2, "methods": ["optimize", "nn"], "vehicle": _lighter()}
+    nn = problem(client.post(url, json=body), 422)
+    first = nn["errors"][0]  # optimize flies the variant; nn has no model trained on it
+    assert first["loc"] == ["body", "methods", 1], nn
+    assert first["msg"].startswith("nn cannot fly lighter")
+    assert "ascent nn train --vehicle" in first["msg"] and "nn cannot" in nn["detail"]
     bad = _lighter()
     bad["vehicle"]["mass_initial_lb"] = -3.0
     neg = problem(client.post(url, json={"cases": 2, "methods": ["optimize"], "vehicle": bad}), 422)
@@ -101,7 +101,7 @@ def test_vehicles_lists_the_shipped_definitions(client):
     thesis = by["thesis-tsto"]
     assert thesis["definition_sha256"] == definitions.thesis().digest
     assert thesis["mass_initial_lb"] == 304863.0 and "pc" in thesis["methods"]
-    assert by["centaur-gto"]["methods"] == ["openloop", "optimize", "peg", "peg-delayed"]
+    assert by["centaur-gto"]["methods"] == [m for m in METHODS if m in DEFINITION_METHODS]
 
 
 def test_a_campaign_stored_without_a_definition_loads_as_the_thesis(client):

@@ -2,7 +2,8 @@
 definition flies the default case's bits, a variant of the thesis vehicle flies optimize into
 the target box with its own numbers, the vacuum stage of constant aero flies open loop (its
 code built once, saying so), and what cannot fly yet ends in one line (exit 2): a variant with
-a method that flies only the thesis, a definition the compiled code cannot take."""
+an NN method without a model trained on the variant, a definition the compiled code cannot
+take."""
 
 import json
 import os
@@ -80,12 +81,9 @@ def test_the_vacuum_stage_flies_open_loop_building_its_code_once(tmp_path):
 
 
 def test_what_cannot_fly_yet_is_one_line_naming_it(tmp_path):
-    pc = _fly("--vehicle", str(_variant(tmp_path, 1.1)), "--method", "pc")
-    assert pc.returncode == 2 and "--method pc" in pc.stderr and "Traceback" not in pc.stderr
-    assert "only the thesis definition" in pc.stderr
-    gto = _fly("--vehicle", "centaur-gto", "--method", "nn")
-    assert gto.returncode == 2 and "--method nn" in gto.stderr
-    assert "only the thesis definition" in gto.stderr and "Traceback" not in gto.stderr
+    nn = _fly("--vehicle", str(_variant(tmp_path, 1.1)), "--method", "nn")
+    assert nn.returncode == 2 and "--method nn" in nn.stderr and "Traceback" not in nn.stderr
+    assert "ascent nn train --vehicle" in nn.stderr  # no model is trained on the variant
     bad = _fly("--vehicle", "no-such-vehicle")
     assert bad.returncode == 2 and "--vehicle" in bad.stderr and "Traceback" not in bad.stderr
 
