@@ -86,6 +86,9 @@ services:
               "--dashboard-address", ":8789"]
     environment:
       <<: *cache-env
+      # numpy's dispatch capped at AVX2, as `import sim_core` does (docs/how-to/cluster.md):
+      # `dask worker` imports numpy before any task
+      NPY_DISABLE_CPU_FEATURES: "X86_V4 AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL AVX512_SPR"
     volumes:
       - ascent-cache:/cache  # the compiled code, shared with the other services
     depends_on:
