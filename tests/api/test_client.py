@@ -126,4 +126,4 @@ def test_both_clients_list_the_shipped_vehicles(tmp_path):
         assert mine == answer
     names = {v.name: v for v in vehicles}
     assert {"thesis-tsto", "centaur-gto", "simple-vacuum"} <= set(names)
-    assert "pc" in names["thesis-tsto"].methods and "pc" not in names["centaur-gto"].methods
+    assert "pc" in names["thesis-tsto"].methods and "pc" in names["centaur-gto"].methods

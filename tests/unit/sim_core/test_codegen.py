@@ -111,9 +111,11 @@ def test_warm_pc_optimal_inner_loop_builds_no_graph():
     cached builds no graph and generates no C (they were once keyed by their C, which had to
     be generated first)."""
     from sim_core.methods import pc_optimal
+    from sim_core.methods.pc.aim import aim_of
+    from sim_core.sim.case import Case
 
     pc_optimal.optimal_inner_loop()  # builds what is missing (nothing after `ascent build`)
     codegen._LOADED.clear()  # as a new process
-    il = pc_optimal.OptimalInnerLoop(None)
+    il = pc_optimal.OptimalInnerLoop(None, aim_of(Case()))
     assert "_graph" not in il.__dict__
     assert il.end.class_name() == "External"

@@ -164,7 +164,7 @@ def test_hand_over_falls_back_to_pc_when_pc_optimal_finds_no_first_law(model):
     x, theta, p_true = _case17_on_the_fit(model, 260.0)
     log: list[dict] = [{"phase": "handover"}]
     with pytest.raises(GuidanceFailed, match="intervals in a row"):
-        nn_guidance._hand_over(x, theta, p_true, 1.0, None, [], log)
+        nn_guidance._hand_over(x, theta, p_true, 1.0, None, aim_of(Case()), [], log)
     assert log[0]["handover_to"] == "pc"
     assert log[0]["handover_solve"]["status"] == "Infeasible_Problem_Detected"
     assert log[0]["replan"].startswith("re-plan: ")
