@@ -10,7 +10,7 @@ the case scalars (`dynamics.N_SCALARS`); `symbolic(v)` reads it back inside a gr
 `THESIS` is the thesis' planet (`constants`).
 """
 
-from dataclasses import astuple, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -45,9 +45,15 @@ class PlanetNumbers:
     j_zonal_n1: tuple[Any, ...]  # (n + 1) J_n, n = 2..J_DEGREE [-]
 
     def vector(self) -> np.ndarray:
-        """The numbers as the case scalars' part, in field order (the J terms last)."""
-        head = astuple(self)[:-2]
-        return np.asarray([*head, *self.j_zonal, *self.j_zonal_n1], dtype=float)
+        """The numbers as the case scalars' part, in field order (the J terms last); made once
+        per instance and read-only (the guidance loops pass it to every compiled call)."""
+        v = self.__dict__.get("_vector")
+        if v is None:
+            head = [getattr(self, f.name) for f in fields(self)][:-2]
+            v = np.asarray([*head, *self.j_zonal, *self.j_zonal_n1], dtype=float)
+            v.setflags(write=False)
+            object.__setattr__(self, "_vector", v)  # a cache, not a field: frozen all the same
+        return v
 
     @classmethod
     def symbolic(cls, v: Any) -> "PlanetNumbers":

@@ -103,6 +103,7 @@ class InnerLoop:
         self.aim = aim
         self.nominal = (ca.DM(aim.scalars), ca.DM(aim.tables))
         self.values, self.scale = np.array(aim.values), np.array(aim.scale)
+        self._fixed = np.r_[aim.values, aim.scale, aim.scalars, aim.tables]  # NLP params' tail
         # with sim_core's code, what determines the compiled functions
         key = self.model.key + (" round" if aim.round_form else "")
         self.predict = codegen.compiled_function("pc_predict", self._predict_fn, key)
@@ -172,8 +173,7 @@ class InnerLoop:
         self, x: np.ndarray, theta0: float, dtg: float, u_ref: np.ndarray
     ) -> np.ndarray:
         """The NLPs' parameters: (x, theta0, dtg, u_ref, target values, scales, mult, atm)."""
-        a = self.aim
-        return np.r_[x, theta0, dtg, u_ref, a.values, a.scale, a.scalars, a.tables]
+        return np.concatenate([x, (theta0, dtg), u_ref, self._fixed])
 
     def _feasibility_nlp(self, step_function: bool = False) -> dict[str, Any]:
         u, p, res, _ = self._residual(step_function)

@@ -148,6 +148,7 @@ class OptimalInnerLoop:
             self.g_scale[1] = hi[1] - lo[1]
         self.lbg = (lo + OPT_RANGE_MARGIN * half) / self.g_scale
         self.ubg = (hi - OPT_RANGE_MARGIN * half) / self.g_scale
+        self._fixed = np.r_[self.g_scale, aim.scalars, aim.tables]  # `parameters`' tail
         opts = ipopt_options(
             OPT_IPOPT_MAX_ITERATIONS,
             1e-6,
@@ -227,7 +228,7 @@ class OptimalInnerLoop:
     ) -> np.ndarray:
         """The NLP's parameters (class docstring; the g scale's slots are read in the round
         form only)."""
-        return np.r_[x, pa, pb, dtg, u_ref, self.g_scale, self.aim.scalars, self.aim.tables]
+        return np.concatenate([x, (pa, pb, dtg), u_ref, self._fixed])
 
     def scaled(self, law: np.ndarray) -> np.ndarray:
         """The NLP variables u of a law (nodes [rad], T [s])."""
