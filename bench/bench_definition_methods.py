@@ -19,20 +19,10 @@ import time
 from bench import docs_table
 from sim_core.definition import units
 from sim_core.sim.case import Case
-from worker.definitions import nominal_case, refusal, resolve
+from worker.definitions import DEFINITION_METHODS, nominal_case, refusal, resolve
 from worker.execution.methods import METHODS, RunFailed, run_method
 
 LB_PER_KG = 1.0 / float(units.POUND_KG)
-DEFAULT_METHODS = (
-    "optimize",
-    "openloop",
-    "pc",
-    "pc-optimal",
-    "peg",
-    "peg-delayed",
-    "nn",
-    "nn-thesis",
-)
 
 
 def _row(name: str, method: str, case: Case, best_lb: float | None, repeat: int) -> list[str]:
@@ -62,7 +52,7 @@ def _row(name: str, method: str, case: Case, best_lb: float | None, repeat: int)
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--names", default="thesis-tsto,centaur-gto,simple-vacuum")
-    ap.add_argument("--methods", default=",".join(DEFAULT_METHODS))
+    ap.add_argument("--methods", default=",".join(DEFINITION_METHODS))
     ap.add_argument("--repeat", type=int, default=3)
     docs_table.add_flag(ap)
     args = ap.parse_args()

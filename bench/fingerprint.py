@@ -17,18 +17,9 @@ from typing import Any
 
 from sim_core.sim.case import Case
 from sim_core.uncertainty.dispersions import Dispersions, sample_case
+from worker.definitions import DEFINITION_METHODS as THESIS_METHODS  # the built-in methods
 from worker.execution.methods import METHODS, MethodSettings, RunFailed
 
-THESIS_METHODS = (
-    "openloop",
-    "optimize",
-    "pc",
-    "pc-optimal",
-    "peg",
-    "peg-delayed",
-    "nn",
-    "nn-thesis",
-)
 DISPERSED = (1, 2, 3)  # case indices of `sample_case(Dispersions(), seed=1, ..., n_cases=100)`
 TIMING = ("wall_time_s", "solve_time_s")  # keys whose values depend on the machine, not the math
 PLACES = (
