@@ -62,7 +62,8 @@ def main() -> None:
         loaded = resolve(name)
         case = nominal_case(loaded.definition, loaded.digest) or Case()
         best_lb = None
-        for method in args.methods.split(","):
+        # optimize first: the others are compared with its injected mass
+        for method in sorted(args.methods.split(","), key=lambda m: m != "optimize"):
             if method not in METHODS:
                 raise SystemExit(f"--methods: {method}: not a method ({', '.join(METHODS)})")
             why = refusal(method, loaded.definition, loaded.digest)
