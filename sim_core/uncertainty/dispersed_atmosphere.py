@@ -3,8 +3,10 @@
 The thesis flies every Monte Carlo case in its own GRAM99 profile (temperature, pressure,
 density, speed of sound and north/east/down winds vs geodetic altitude, J2000, 28.5 N 287 E).
 GRAM is not available to us, so this module draws a statistically similar profile around the
-US76 nominal. It is an APPROXIMATION: the dispersion magnitudes are round numbers read off the
-published GRAM/range-reference-atmosphere statistics, not GRAM output, and there are no mean
+US76 nominal (a definition's case: around its planet's own atmosphere, `Case.atmosphere_profile`,
+its winds added to the dispersed ones; a planet without one is not dispersed). It is an
+APPROXIMATION: the dispersion magnitudes are round numbers read off the published
+GRAM/range-reference-atmosphere statistics, not GRAM output, and there are no mean
 (climatological) departures from US76 and no seasonal or diurnal structure.
 
 Model, on `ALTITUDE_GRID_FT` (0-800,000 ft every 2,000 ft), per case:
@@ -263,29 +265,41 @@ def gauss_markov_fields(white: np.ndarray, correlation_length_ft: float) -> np.n
     return np.asarray(lfilter([1.0], [1.0, -phi], x, axis=-1), dtype=float)
 
 
-def dispersed_profile(rng: np.random.Generator, params: AtmosphereDispersion) -> AtmosphereProfile:
-    """One random atmosphere and wind profile (module docstring) from `rng`.
+def dispersed_profile(
+    rng: np.random.Generator,
+    params: AtmosphereDispersion,
+    nominal: AtmosphereProfile | None = None,
+) -> AtmosphereProfile:
+    """One random atmosphere and wind profile (module docstring) from `rng`, about the
+    `nominal` profile (a definition's planet's, `Case.atmosphere_profile`; default US76, the
+    thesis').
 
     Always draws the same amount of noise (N_FIELDS x grid standard normals) so that changing
     `params` rescales a case's profile without reshuffling it. With `params.enabled` False it
-    returns the nominal US76 profile (no winds).
+    returns the nominal profile (US76: no winds).
     """
     white = rng.standard_normal((N_FIELDS, ALTITUDE_GRID_FT.size))
+    ref = us76_profile() if nominal is None else nominal
     if not params.enabled:
-        return us76_profile()
-    ref = us76_profile()
+        return ref
     u, w = gauss_markov_fields(white[:2], params.correlation_length_ft)
     north, east, down = gauss_markov_fields(white[2:], params.wind_correlation_length_ft)
     c = params.density_temperature_correlation
     v = c * u + np.sqrt(1.0 - c * c) * w
     rho_ratio = np.exp(params.sigma_on_grid("density_sigma_pct") * u)
     t_ratio = np.exp(params.sigma_on_grid("temperature_sigma_pct") * v)
+
+    def wind(name: str, field: np.ndarray, mean: np.ndarray) -> np.ndarray:
+        """The dispersed wind, about the nominal profile's own (US76 has none)."""
+        gust = params.sigma_on_grid(f"wind_{name}_sigma_fps") * field
+        return gust if nominal is None else mean + gust
+
     return AtmosphereProfile(
         temperature_k=ref.temperature_k * t_ratio,
         pressure_psf=ref.pressure_psf * (rho_ratio * t_ratio),
         density_slug_ft3=ref.density_slug_ft3 * rho_ratio,
         speed_of_sound_fps=ref.speed_of_sound_fps * np.sqrt(t_ratio),
-        wind_north_fps=params.sigma_on_grid("wind_north_sigma_fps") * north,
-        wind_east_fps=params.sigma_on_grid("wind_east_sigma_fps") * east,
-        wind_down_fps=params.sigma_on_grid("wind_down_sigma_fps") * down,
+        wind_north_fps=wind("north", north, ref.wind_north_fps),
+        wind_east_fps=wind("east", east, ref.wind_east_fps),
+        wind_down_fps=wind("down", down, ref.wind_down_fps),
     )

@@ -535,7 +535,8 @@ def sample_case(
         for e in range(count) if p.element is None else (p.element,):
             elements[e] = value
     table = None
-    if d.atmosphere.enabled:
+    planet = None if nominal is None or nominal.definition is None else nominal.definition.planet
+    if d.atmosphere.enabled and (planet is None or planet.atmosphere.kind != "none"):
         model = d.atmosphere
         if atmosphere:
             model = AtmosphereDispersion.model_validate(model.model_dump() | atmosphere)
@@ -543,7 +544,9 @@ def sample_case(
         rng = np.random.default_rng(ss)
         source = d.atmosphere.source
         if source is None:
-            profile = dispersed_profile(rng, model)
+            # about the planet's own atmosphere (a planet without one has none to disperse)
+            ref = None if nominal is None else nominal.atmosphere_profile()
+            profile = dispersed_profile(rng, model, ref)
         else:
             altitude_ft = fields.get("altitude_gd_ft", (nominal or Case()).altitude_gd_ft)
             profile = source.case_profile(rng, index, n_cases, altitude_ft)

@@ -402,3 +402,18 @@ def test_corner_sampling_random_draws_inside_the_box_depend_on_seed_and_index() 
         cd_multiplier=Distribution(kind="fixed", mean=1.1, sigma=0),
     )
     assert sample_case(fixed, 3, 5, 200).draws[PATH["cd_multiplier"]] == 1.1
+
+
+def test_a_definitions_dispersed_atmosphere_is_about_its_planets_own():
+    from sim_core.definition import load
+    from sim_core.uncertainty.dispersions import Dispersions, sample_case
+
+    vacuum = Case.nominal(load("simple-vacuum").definition)
+    case = sample_case(Dispersions(), 1, 0, 10, nominal=vacuum).case
+    profile = case.atmosphere_profile()  # a vacuum: not dispersed, no air made up
+    assert case.atmosphere is None
+    assert np.all(profile.density_slug_ft3 == 0.0) and np.all(profile.pressure_psf == 0.0)
+    gto = Case.nominal(load("centaur-gto").definition)
+    dispersed = sample_case(Dispersions(), 1, 0, 10, nominal=gto).case.atmosphere_profile()
+    ratio = dispersed.density_slug_ft3 / us76_profile().density_slug_ft3
+    assert np.all(np.abs(np.log(ratio)) < 2.0) and np.any(ratio != 1.0)  # US76, dispersed
