@@ -102,14 +102,12 @@ def _definition_case(args: argparse.Namespace) -> Case | None:
     return nominal_case(loaded.definition, loaded.digest) or Case()
 
 
-def _build_constant_aero(case: Case, method: str) -> None:
+def _build_constant_aero(case: Case, method: str, nominal: bool) -> None:
     """Build the code of constant-aero vehicles the flight needs if it is not cached
-    (`build.missing_for`; open loop flies its given table), saying so, with `ascent build`'s
-    progress lines."""
+    (`build.missing_for`; `nominal`: open loop flies the nominal optimum, not a given
+    table), saying so, with `ascent build`'s progress lines."""
     from worker.execution.build import build_libraries, missing_for, progress_line
 
-    guess = case.definition is not None and case.definition.mission.steering.alpha_guess_deg
-    nominal = method == "openloop" and not guess  # it flies the nominal optimum
     todo = missing_for(case, (method, "optimize") if nominal else (method,))
     if codegen.compiler() is None or not todo:
         return
@@ -124,7 +122,9 @@ def _build_constant_aero(case: Case, method: str) -> None:
     )
 
 
-def _read_aero(path: str | None, case: Case, method: str) -> AeroTables | None:
+def _read_aero(
+    path: str | None, case: Case, method: str, nominal: bool = False
+) -> AeroTables | None:
     """The aero tables flown: `--aero`'s, the unit tables of a constant-aero vehicle (its
     coefficients fly as factors on the case's multipliers, `Case.aero_constants`), else None
     (the stand-in)."""
@@ -132,7 +132,7 @@ def _read_aero(path: str | None, case: Case, method: str) -> AeroTables | None:
     if path is not None and constant:
         raise UserError('--aero: the vehicle\'s aero is constant (kind = "constant")')
     if constant:
-        _build_constant_aero(case, method)
+        _build_constant_aero(case, method, nominal)
         return unit_tables()
     if path is None:
         return None
@@ -194,8 +194,10 @@ def _fly(args: argparse.Namespace) -> tuple[Case, FlightResult, dict[str, object
     case = _with_atmosphere(
         _definition_case(args) or _read_case(args.case), args.atmosphere, args.atmosphere_format
     )
-    aero = _read_aero(args.aero, case, args.method)
-    settings = _method_settings(_open_loop_defaults(args, case))
+    given = _open_loop_defaults(args, case)
+    nominal = args.method == "openloop" and given.alpha_table_deg is None
+    aero = _read_aero(args.aero, case, args.method, nominal)  # builds what it flies on
+    settings = _method_settings(given)
     method = METHODS[args.method]
     if args.free_control and method.name != OPTIMUM:
         raise UserError(f"--free-control: only with --method {OPTIMUM}")

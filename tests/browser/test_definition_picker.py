@@ -45,9 +45,11 @@ def test_the_pickers_name_the_definition_and_refusals_name_the_method(page, serv
     page.click("#advanced summary")  # copies the fields into the JSON
     copied = json.loads(page.input_value("#f-json"))
     assert (copied["vehicle"], copied["mission"]) == ("centaur-gto", "thesis-tsto")
-    _submit_json(page, {"cases": 2, "methods": ["pc"], "vehicle": "centaur-gto"})
+    # no NN model is trained on the thesis vehicle flying the GTO mission
+    body = {"cases": 2, "methods": ["nn"], "vehicle": "thesis-tsto", "mission": "centaur-gto"}
+    _submit_json(page, body)
     page.wait_for_function("document.getElementById('err-json').textContent.length > 0")
-    assert "pc cannot fly centaur-gto" in page.text_content("#err-json")
+    assert "nn cannot fly thesis-tsto + centaur-gto" in page.text_content("#err-json")
     _submit_json(page, {"cases": 2, "methods": ["openloop"], "settings": FAST_SETTINGS})
     page.wait_for_url(f"{server.url}/campaigns/*")
     page.wait_for_selector("#c-meta b")
