@@ -262,6 +262,11 @@ class Case(BaseModel):
         v = v_rel + frames.earth_rate_cross(r, pn.rotation_rate_rad_s)
         return np.concatenate([frames.numeric(r), frames.numeric(v), [self.weight_lb, 0.0]])
 
+    def has_atmosphere(self) -> bool:
+        """Has the case's planet an atmosphere (the thesis' does; kind "none" is a vacuum, which
+        a dispersion leaves alone)?"""
+        return self.definition is None or self.definition.planet.atmosphere.kind != "none"
+
     def atmosphere_profile(self) -> AtmosphereProfile:
         """The case's true atmosphere on the simulator's grid: its own table, else its planet's
         (`planet_profile`), else US76."""

@@ -535,16 +535,14 @@ def sample_case(
         for e in range(count) if p.element is None else (p.element,):
             elements[e] = value
     table = None
-    planet = None if nominal is None or nominal.definition is None else nominal.definition.planet
-    if d.atmosphere.enabled and (planet is None or planet.atmosphere.kind != "none"):
+    if d.atmosphere.enabled and (nominal is None or nominal.has_atmosphere()):
         model = d.atmosphere
         if atmosphere:
             model = AtmosphereDispersion.model_validate(model.model_dump() | atmosphere)
         ss = np.random.SeedSequence(seed, spawn_key=(index, STREAM_ATMOSPHERE))
         rng = np.random.default_rng(ss)
         source = d.atmosphere.source
-        if source is None:
-            # about the planet's own atmosphere (a planet without one has none to disperse)
+        if source is None:  # about the planet's own atmosphere
             ref = None if nominal is None else nominal.atmosphere_profile()
             profile = dispersed_profile(rng, model, ref)
         else:
