@@ -50,8 +50,8 @@ def test_campaign_run_rides_out_a_postgresql_restart(cluster, tmp_path):
         store = Store(tmp_path, url)
         wait_for(lambda: store.count(1, "done") >= 3, 240, every_s=0.2)
         store.engine.dispose()
-        stopped_at = utcnow()
-        cluster.stop()
+        cluster.stop()  # -w: returns once the server is down and every connection cut
+        down_at = utcnow()
         time.sleep(4.0)
         cluster.start()
         restarted_at = utcnow()
@@ -64,12 +64,15 @@ def test_campaign_run_rides_out_a_postgresql_restart(cluster, tmp_path):
     assert err.count("database unavailable") <= 3, err  # per outage seen, never per retry
     runs = store.check_all_once(1, 16)
     assert sum(r.attempt > 1 for r in runs) <= 2, [(r.case_index, r.attempt) for r in runs]
+    # A run claimed before the server was down and committed after it was back. (Claimed
+    # before the stop was asked for would miss the runs claimed while the server shut down,
+    # and pc's 0.2 s runs may all end in that window on a loaded machine.)
     kept = [
         r
         for r in runs
-        if r.attempt == 1 and r.started_at < stopped_at and r.finished_at > restarted_at
+        if r.attempt == 1 and r.started_at < down_at and r.finished_at > restarted_at
     ]
-    assert kept, "no run in flight at the stop was committed after the restart"
+    assert kept, "no run in flight when the server went down was committed after the restart"
     store.engine.dispose()
 
 
