@@ -237,6 +237,10 @@ class CampaignDefinition(BaseModel):
         ]
         if errors:
             raise ValidationError.from_exception_data(type(self).__name__, errors)
+        try:  # the dispersions over this vehicle: its engine count (parameters.registry_for)
+            self.dispersions.bound(definitions.nominal_case(d, self.definition_sha256))
+        except ValueError as exc:
+            raise _error("dispersions", str(exc), self.dispersions.model_dump()) from None
         return self
 
 

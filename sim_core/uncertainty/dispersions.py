@@ -69,9 +69,10 @@ from scipy.stats import qmc
 from sim_core.models import constants as C
 from sim_core.models.atmosphere.profile import ALTITUDE_GRID_FT, AtmosphereProfile, us76_profile
 from sim_core.sim.case import AtmosphereTable, Case
+from sim_core.uncertainty.correlation import Correlation
 from sim_core.uncertainty.dispersed_atmosphere import AtmosphereDispersion, dispersed_profile
 from sim_core.uncertainty.marginals import U_EPS, U_TOP, Dispersion
-from sim_core.uncertainty.parameters import REACHABLE, Parameter, Registry
+from sim_core.uncertainty.parameters import REACHABLE, Parameter, Registry, registry_for
 
 __all__ = [
     "DESCRIPTORS",
@@ -93,8 +94,6 @@ __all__ = [
 MAX_CORNER_VARIABLES = 20  # corner sampling: at most 2^20 corners
 STREAM_VARIABLES = 0  # spawn_key (k, 0): the variables of case k
 STREAM_ATMOSPHERE = 1  # spawn_key (k, 1): atmosphere of case k
-SYMMETRY_TOL = 1e-12
-PSD_TOL = 1e-10
 
 VARIABLES = (
     "altitude_gd_ft",
@@ -169,51 +168,6 @@ def table_5_1(nominal: Case) -> tuple[Dispersion, ...]:
         else v.to_dispersion(k)
         for k, v in TABLE_5_1_LEGACY.items()
     )
-
-
-class Correlation(BaseModel):
-    """The correlation matrix of some draw names (a Gaussian copula, module docstring)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-    variables: list[str] = Field(min_length=2, max_length=200)
-    matrix: list[list[float]]
-
-    @model_validator(mode="after")
-    def _valid(self) -> "Correlation":
-        n = len(self.variables)
-        if len(set(self.variables)) != n:
-            raise ValueError("correlation.variables must be unique")
-        if len(self.matrix) != n or any(len(r) != n for r in self.matrix):
-            raise ValueError(f"correlation.matrix must be {n} x {n} like correlation.variables")
-        m = np.asarray(self.matrix, dtype=float)
-        for i in range(n):
-            if m[i, i] != 1.0:
-                raise ValueError(f"correlation.matrix[{i}][{i}] must be 1, got {m[i, i]:g}")
-            for j in range(n):
-                if abs(m[i, j]) > 1.0:
-                    raise ValueError(f"correlation.matrix[{i}][{j}]: |rho| > 1 ({m[i, j]:g})")
-                if abs(m[i, j] - m[j, i]) > SYMMETRY_TOL:
-                    raise ValueError(
-                        f"correlation.matrix is not symmetric: [{i}][{j}] = {m[i, j]:g} but "
-                        f"[{j}][{i}] = {m[j, i]:g}"
-                    )
-        lam = float(np.linalg.eigvalsh(m).min())
-        if lam < -PSD_TOL:
-            raise ValueError(
-                f"correlation.matrix is not positive semi-definite (smallest eigenvalue "
-                f"{lam:.3g}): no joint distribution has these correlations"
-            )
-        return self
-
-    def factor(self) -> np.ndarray:
-        """L with L L^T = the matrix (Cholesky, else from the eigen decomposition)."""
-        m = np.asarray(self.matrix, dtype=float)
-        try:
-            return np.linalg.cholesky(m)
-        except np.linalg.LinAlgError:
-            lam, v = np.linalg.eigh(m)
-            return v * np.sqrt(np.clip(lam, 0.0, None))
 
 
 @dataclass(frozen=True)
@@ -301,6 +255,7 @@ class Dispersions(BaseModel):
     cd_multiplier: Distribution | None = Field(None, exclude=True, description=SEVEN)
     cl_multiplier: Distribution | None = Field(None, exclude=True, description=SEVEN)
     cm_multiplier: Distribution | None = Field(None, exclude=True, description=SEVEN)
+    _registry: Registry = PrivateAttr(REACHABLE)  # the paths' registry (bound: the vehicle's)
     _draws: list[Draw] = PrivateAttr(default_factory=list)
     # (columns, factor) of the correlated draws, as tuples: models compare their private parts
     _copula: tuple[tuple[int, ...], tuple[tuple[float, ...], ...]] | None = PrivateAttr(None)
@@ -330,7 +285,24 @@ class Dispersions(BaseModel):
         given = [k for k in VARIABLES if getattr(self, k) is not None]
         if given:  # valid fields that the general form refused (none known)
             raise ValueError(f"{given[0]}: the seven-variable form could not be converted")
-        self._draws = expand(self.variables)
+        self._bind(REACHABLE)
+        return self
+
+    def bound(self, nominal: Case | None) -> "Dispersions":
+        """These dispersions over the vehicle `nominal` flies (`registry_for`: its engine
+        count and Isp; None, the thesis vehicle: self). ValueError naming the variable for a
+        path that vehicle lacks (an engine index beyond its count)."""
+        registry = registry_for(nominal)
+        if registry is self._registry:
+            return self
+        out = self.model_copy()
+        out._bind(registry)
+        return out
+
+    def _bind(self, registry: Registry) -> None:
+        """Resolve the draws and the copula's columns through `registry`."""
+        self._registry = registry
+        self._draws = expand(self.variables, registry)
         names = [d.name for d in self._draws]
         atmos = [d.name for d in self._draws if d.parameter.target == "atmosphere"]
         if atmos and not self.atmosphere.enabled:
@@ -343,7 +315,7 @@ class Dispersions(BaseModel):
             cols = []
             for i, name in enumerate(self.correlation.variables):
                 try:
-                    key = REACHABLE.canonical(name)
+                    key = registry.canonical(name)
                 except ValueError as exc:
                     raise ValueError(f"correlation.variables[{i}]: {exc}") from None
                 if key not in names:
@@ -356,7 +328,6 @@ class Dispersions(BaseModel):
                 cols.append(names.index(key))
             factor = tuple(tuple(float(x) for x in row) for row in self.correlation.factor())
             self._copula = (tuple(cols), factor)
-        return self
 
     def draw_names(self) -> list[str]:
         """The names of the draws (module docstring), in stream order."""
@@ -364,7 +335,7 @@ class Dispersions(BaseModel):
 
     def variable(self, path: str) -> Dispersion | None:
         """The variable dispersing a path (or alias), None if it is nominal."""
-        key = REACHABLE.canonical(path)
+        key = self._registry.canonical(path)
         return next((d.dispersion for d in self._draws if d.name == key), None)
 
     def _corner_columns(self) -> list[int]:
@@ -382,7 +353,9 @@ class Dispersions(BaseModel):
         self, seed: int, index: int, n_cases: int, nominal: Case | None = None
     ) -> dict[str, float]:
         """Case `index`'s applied value of each draw name (module docstring), applied on the
-        `nominal` case (default: the thesis')."""
+        `nominal` case (default: the thesis'), over the vehicle it flies (`bound`)."""
+        if (b := self.bound(nominal)) is not self:
+            return b.values(seed, index, n_cases, nominal)
         return draw_values(
             self._draws,
             seed,
@@ -521,6 +494,7 @@ def sample_case(
     if not 0 <= index < n_cases:
         raise ValueError(f"index must be in [0, n_cases = {n_cases}), got {index}")
     seed, index, n_cases = int(seed), int(index), int(n_cases)
+    d = d.bound(nominal)
     draws = d.values(seed, index, n_cases, nominal)
     fields: dict[str, Any] = {}
     atmosphere: dict[str, float] = {}

@@ -18,7 +18,7 @@ mission.initial_state.azimuth_r_deg            azimuth_r_deg             92.7 de
 mission.initial_state.flight_path_r_deg        flight_path_r_deg         7.5 deg
 vehicle.mass_initial_lb                        weight_lb                 304,863 lb
 vehicle.thrust_multiplier                      thrust_multiplier         1 (vacuum thrust)
-vehicle.engines[*].isp_s                       (engine_isp_s, 4 engines) 346.8 s each
+vehicle.engines[*].isp_s                       (engine_isp_s, per engine) 346.8 s each
 aero.cd_multiplier, aero.cl_multiplier,        cd_multiplier, ...        1
 aero.cm_multiplier
 atmosphere.density_sigma_scale, ...            (AtmosphereDispersion)    the campaign's value
@@ -27,22 +27,24 @@ atmosphere.density_sigma_scale, ...            (AtmosphereDispersion)    the cam
 (the atmosphere entries: density_sigma_scale, temperature_sigma_scale, wind_sigma_scale,
 correlation_length_ft, wind_correlation_length_ft, density_temperature_correlation.)
 
-A list-valued entry (`count` elements, a path with `[*]`: `vehicle.engines[*].isp_s`, the
-thesis vehicle's engines, which campaigns fly) expands to one path per element
-(`vehicle.engines[0].isp_s`, ...), or stays one common path when the dispersion says
-`common = true`; `[i]` names one element. A new reachable parameter is one more `Parameter`
-in `REACHABLE`.
+A list-valued entry (`count` elements, a path with `[*]`: `vehicle.engines[*].isp_s`)
+expands to one path per element (`vehicle.engines[0].isp_s`, ...), or stays one common path
+when the dispersion says `common = true`; `[i]` names one element. `REACHABLE` counts the
+thesis vehicle's four engines at its Isp; `registry_for(case)` is the registry of the vehicle a
+case flies: as many engines as it has, at its own Isp. A new reachable parameter is one more
+`Parameter` in `REACHABLE`.
 """
 
 import re
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Literal
 
 from sim_core.models import constants as C
 from sim_core.sim.case import Case
 
-__all__ = ["REACHABLE", "Parameter", "Registry"]
+__all__ = ["REACHABLE", "Parameter", "Registry", "registry_for"]
 
 _INDEX = re.compile(r"\[(\d+)\]")
 
@@ -90,9 +92,17 @@ class Registry:
     def paths(self) -> list[str]:
         return [p.path for p in self.parameters]
 
-    def resolve(self, path: str) -> tuple[Parameter, int | None]:
+    def with_count(self, path: str, count: int, nominal: float) -> "Registry":
+        """The same registry with the list-valued parameter `path` given `count` elements,
+        each of nominal value `nominal`."""
+        p, _ = self.resolve(path)
+        new = replace(p, count=count, nominal=(nominal,) * count)
+        return Registry(new if q is p else q for q in self.parameters)
+
+    def resolve(self, path: str, in_range: bool = True) -> tuple[Parameter, int | None]:
         """The parameter a path (or alias) names, and the element index of `[i]` (None: the
-        path as registered). ValueError naming the known paths otherwise."""
+        path as registered); `in_range=False` takes any index. ValueError naming the known
+        paths otherwise."""
         m = _INDEX.search(path)
         key = _INDEX.sub("[*]", path) if m else path
         p = self._by_name.get(key)
@@ -106,23 +116,24 @@ class Registry:
         if m is None:
             return p, None
         i = int(m.group(1))
-        if p.count is None or i >= p.count:
+        if p.count is None or (in_range and i >= p.count):
             raise ValueError(f"path {path!r}: index {i} out of range (it has {p.count} elements)")
         return p, i
 
-    def canonical(self, path: str) -> str:
+    def canonical(self, path: str, in_range: bool = True) -> str:
         """The registered spelling of a path or alias (an element keeps its index)."""
-        p, i = self.resolve(path)
+        p, i = self.resolve(path, in_range)
         return p.path if i is None else p.path.replace("[*]", f"[{i}]")
 
     def stored_name(self, key: str) -> str | None:
         """The canonical path of a stored draw's key (a path, an element, or a Case field name
-        as the seven-variable form stored it); None for a key that names no parameter (the
-        atmosphere summaries). Remembered per key (the registry never changes, and every
-        case of a campaign stores the same keys: a page of cases asks for each key again)."""
+        as the seven-variable form stored it; an element of any index: another vehicle may
+        have more engines); None for a key that names no parameter (the atmosphere
+        summaries). Remembered per key (the registry never changes, and every case of a
+        campaign stores the same keys: a page of cases asks for each key again)."""
         if key not in self._stored_names:
             try:
-                self._stored_names[key] = self.canonical(key)
+                self._stored_names[key] = self.canonical(key, in_range=False)
             except ValueError:
                 self._stored_names[key] = None
         return self._stored_names[key]
@@ -138,6 +149,9 @@ class Registry:
         if common:
             return [(p.path, None)]
         return [(p.path.replace("[*]", f"[{k}]"), k) for k in range(p.count)]
+
+
+ENGINE_ISP = "vehicle.engines[*].isp_s"
 
 
 def _case(path: str, field: str) -> Parameter:
@@ -158,9 +172,7 @@ REACHABLE = Registry(
         _case("mission.initial_state.flight_path_r_deg", "flight_path_r_deg"),
         _case("vehicle.mass_initial_lb", "weight_lb"),
         _case("vehicle.thrust_multiplier", "thrust_multiplier"),
-        Parameter(
-            "vehicle.engines[*].isp_s", "case", "engine_isp_s", count=C.N_ENGINES, nominal=C.ISP_S
-        ),
+        Parameter(ENGINE_ISP, "case", "engine_isp_s", count=C.N_ENGINES, nominal=C.ISP_S),
         _case("aero.cd_multiplier", "cd_multiplier"),
         _case("aero.cl_multiplier", "cl_multiplier"),
         _case("aero.cm_multiplier", "cm_multiplier"),
@@ -172,4 +184,21 @@ REACHABLE = Registry(
         _atmosphere("density_temperature_correlation"),
     ]
 )
-"""Every parameter a campaign's flight consumes today (module docstring)."""
+"""Every parameter a campaign's flight consumes today (module docstring), for the thesis
+vehicle."""
+
+
+def registry_for(case: Case | None) -> Registry:
+    """The registry of the vehicle `case` flies (None: the thesis'): its engine count and
+    Isp for `vehicle.engines[*].isp_s`; `REACHABLE` itself for the thesis vehicle's."""
+    if case is None or case.definition is None:
+        return REACHABLE
+    e = case.definition.vehicle.engines
+    return _for_engines(e.count, e.isp_s)
+
+
+@lru_cache(maxsize=32)
+def _for_engines(count: int, isp_s: float) -> Registry:
+    if (count, isp_s) == (C.N_ENGINES, C.ISP_S):
+        return REACHABLE
+    return REACHABLE.with_count(ENGINE_ISP, count, isp_s)

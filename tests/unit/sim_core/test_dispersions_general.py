@@ -353,3 +353,38 @@ def test_common_gives_one_draw_for_every_element() -> None:
             [Dispersion.model_validate(_var("vehicle.thrust_multiplier[0]", "fixed", value=1))],
             ENGINES,
         )
+
+
+def test_engine_isp_is_dispersed_over_the_flown_vehicles_engines() -> None:
+    """`vehicle.engines[*].isp_s` has as many elements as the flown vehicle has engines, each
+    about its own Isp (centaur-gto: one RL10C-1 at 449.7 s, not the thesis' four at 346.8 s);
+    an engine it lacks is refused at campaign validation, naming the dispersions."""
+    from sim_core.definition import load
+    from sim_core.uncertainty.dispersions import Dispersions, sample_case
+    from worker.campaign import CampaignDefinition
+
+    gto = Case.nominal(load("centaur-gto").definition)
+    var = _var("vehicle.engines[*].isp_s", "normal", mean=1.0, sigma=0.005) | {"apply": "multiply"}
+    d = Dispersions.model_validate({"variables": [var]})
+    thesis = sample_case(d, 3, 0, 10)
+    assert [k for k in thesis.draws if "isp" in k] == [
+        f"vehicle.engines[{i}].isp_s" for i in range(4)
+    ]
+    rows = [sample_case(d, 3, k, 200, nominal=gto) for k in range(200)]
+    assert [k for k in rows[0].draws if "isp" in k] == ["vehicle.engines[0].isp_s"]
+    isp = np.array([r.case.engine_isp_s for r in rows])
+    assert isp.shape == (200, 1)
+    assert abs(isp.mean() / 449.7 - 1.0) < 0.002 and 0.003 < isp.std() / 449.7 < 0.007
+    flow = [r.case.vehicle_numbers().flow_ratio for r in rows[:2]]
+    assert flow[0] != flow[1]  # each case flies its own Isp
+    one = Dispersions.model_validate(
+        {"variables": [_var("vehicle.engines[3].isp_s", "fixed", value=1.0) | {"apply": "add"}]}
+    )
+    with pytest.raises(ValueError, match="index 3 out of range \\(it has 1 elements\\)"):
+        one.bound(gto)
+    with pytest.raises(ValidationError) as err:
+        CampaignDefinition.model_validate(
+            {"vehicle": "centaur-gto", "methods": ["pc"], "dispersions": one.model_dump()}
+        )
+    assert err.value.errors()[0]["loc"] == ("dispersions",)
+    assert "index 3 out of range" in str(err.value)
