@@ -3,7 +3,8 @@
 `cached(name, parts, compute, encode, decode)` returns `decode(bytes)` of the entry for `name`
 and `parts` under `<ASCENT_CACHE_DIR>/results/` (beside the compiled code), or computes,
 stores and returns the value. The entry's key is a content hash of what determines it: every
-source and data file of `sim_core`, the CasADi (with its IPOPT) and NumPy versions, the
+source and data file of `sim_core`, the CasADi (with its IPOPT) and NumPy versions, NumPy's
+SIMD dispatch (its exp and log round differently per level: sim_core's docstring), the
 machine, and the caller's `parts` (an aero table's digest, a step). An entry is written
 atomically (a temporary file, fsync, rename: concurrent writers each leave a whole file) and
 carries the SHA-256 of its payload: a truncated or corrupt entry is ignored and recomputed.
@@ -13,6 +14,7 @@ aero spline fit (`sim_core.models.aero`, ~1 s of CasADi per process).
 
 import contextlib
 import hashlib
+import importlib
 import os
 import platform
 import tempfile
@@ -30,10 +32,23 @@ T = TypeVar("T")
 DIGEST_BYTES = 32  # the SHA-256 of the payload, at the head of each entry
 
 
+def numpy_dispatch() -> str:
+    """The SIMD levels numpy dispatches to in this process (e.g. 'X86_V3')."""
+    try:
+        umath = importlib.import_module("numpy._core._multiarray_umath")
+    except ImportError:  # numpy < 2
+        umath = importlib.import_module("numpy.core._multiarray_umath")
+    return " ".join(k for k in umath.__cpu_dispatch__ if umath.__cpu_features__.get(k))
+
+
 @cache
 def source_digest() -> str:
-    """Hash of the sim_core sources and data files (codegen's) and the library versions."""
-    versions = f"casadi {ca.CasadiMeta.version()} numpy {np.__version__} {platform.machine()}"
+    """Hash of the sim_core sources and data files (codegen's), the library versions and
+    numpy's dispatch."""
+    versions = (
+        f"casadi {ca.CasadiMeta.version()} numpy {np.__version__} [{numpy_dispatch()}] "
+        f"{platform.machine()}"
+    )
     return hashlib.sha256((codegen.sources_digest() + versions).encode()).hexdigest()
 
 

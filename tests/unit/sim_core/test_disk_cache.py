@@ -82,3 +82,20 @@ def test_a_second_process_reads_the_nominal_optimum_and_aero_fit_without_solving
         assert np.array_equal(got, want)
     here = standin_tables().function()(np.array([[900.0], [3.0], [12.0]]))
     assert np.array_equal(coefficients, np.asarray(here).ravel())
+
+
+def test_an_entry_is_keyed_by_numpys_simd_dispatch():
+    """numpy's exp and log round differently per SIMD level: a process dispatching to another
+    level (here: AVX2 disabled) reads and writes other entries than this one."""
+    if not disk_cache.numpy_dispatch():
+        pytest.skip("numpy dispatches to no SIMD level above its baseline here")
+    probe = (
+        "import sim_core; from sim_core.compiled import disk_cache as d; "
+        "print(d.numpy_dispatch(), '|', d.entry_path('t', ()))"
+    )
+    env = os.environ | {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX2 FMA3 AVX512F AVX512_SKX"}
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    dispatch, path = (s.strip() for s in out.stdout.split("|"))
+    assert dispatch != disk_cache.numpy_dispatch()
+    assert path != str(disk_cache.entry_path("t", ()))
