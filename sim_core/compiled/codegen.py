@@ -24,6 +24,7 @@ import signal
 import struct
 import subprocess
 import tempfile
+import threading
 from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
@@ -122,6 +123,12 @@ def library_path(name: str, key: str = "") -> Path:
 _LOADED: dict[str, ca.Function] = {}
 # what became of each library this process asked for: cached, built, skipped or failed
 STATUS: dict[str, str] = {}
+# the libraries skipped here (ONLY_ENV naming another, "" in a probe): name -> (functions,
+# path, symbol), for `build_skipped` to compile without constructing the graphs again
+SKIPPED: dict[str, tuple[list[ca.Function], Path, str]] = {}
+# C generation one thread at a time (CasADi's code generator is not known to be thread
+# safe); the compilers it starts run in parallel
+_GENERATING = threading.Lock()
 
 
 def _load(symbol: str, lib: Path) -> ca.Function | None:
@@ -181,10 +188,11 @@ def _build(fns: Sequence[ca.Function], lib: Path, cc: str) -> bool:
 
 def _compile(fns: Sequence[ca.Function], lib: Path, cc: str) -> bool:
     with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
-        cgen = ca.CodeGenerator(fns[0].name() + ".c", {"with_header": False})
-        for g in fns:
-            cgen.add(g)
-        src_path = Path(cgen.generate(tmp + os.sep))
+        with _GENERATING:
+            cgen = ca.CodeGenerator(fns[0].name() + ".c", {"with_header": False})
+            for g in fns:
+                cgen.add(g)
+            src_path = Path(cgen.generate(tmp + os.sep))
         flags = list(CFLAGS)
         if src_path.stat().st_size > BIG_SOURCE_BYTES:
             flags[0] = "-O1"
@@ -238,10 +246,23 @@ def compiled_function(
     fns = [fns] if isinstance(fns, ca.Function) else list(fns)
     if _skip(name):
         STATUS[name] = "skipped"
+        SKIPPED[name] = (fns, lib, symbol or name)
         return fns[0]
     f = _load(symbol or name, lib) if _build(fns, lib, cc) else None
     STATUS[name] = "failed" if f is None else "built"
     return f or fns[0]
+
+
+def build_skipped(name: str) -> bool:
+    """Compile library `name`, which this process skipped (`SKIPPED`: a probe constructed
+    its functions), from those functions: the C `compiled_function` would generate, without
+    a process of its own. Safe in threads (one generates C at a time, the compilers run in
+    parallel). True if the library is built (or was, by another process)."""
+    fns, lib, symbol = SKIPPED.pop(name)
+    cc = compiler()
+    built = cc is not None and _build(fns, lib, cc) and _load(symbol, lib) is not None
+    STATUS[name] = "built" if built else "failed"
+    return built
 
 
 def _first(fns: ca.Function | Sequence[ca.Function]) -> ca.Function:

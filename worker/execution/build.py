@@ -2,16 +2,23 @@
 
 `build_all(progress, jobs)` first probes, in this process, which libraries the methods ask for
 (each registered method's `build` constructs what the method compiles, with compiling
-switched off: present libraries load, missing ones are noted), then builds the missing ones in
-parallel, one fresh process per library (`codegen.ONLY_ENV` makes that process compile that
-library alone). Run by `ascent build` (and so by `make run` / `make test`) and by a worker at
-start; with everything cached it costs one probe (about a second).
+switched off: present libraries load, missing ones are kept with their functions), then
+compiles the missing ones from those functions, `jobs` compilers at a time (no process and
+no graph per library: the probe built them once). Run by `ascent build` (and so by `make run`
+/ `make test`) and by a worker at start; with everything cached it costs one probe (about a
+second).
 """
 
 import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import (
+    FIRST_COMPLETED,
+    Future,
+    ProcessPoolExecutor,
+    ThreadPoolExecutor,
+    wait,
+)
 from dataclasses import dataclass
 from multiprocessing import get_context
 
@@ -190,26 +197,50 @@ def build_all(
 def build_libraries(
     todo: dict[str, str], progress: Progress | None = None, jobs: int = 2
 ) -> list[Built]:
-    """Build the libraries `todo` (library -> its trigger) in `jobs` parallel processes, as
-    `build_all` does after its probe (which constructs the models in this process: a process
-    that flies after building calls this with `missing_constant_aero()` instead)."""
+    """Build the libraries `todo` (library -> its trigger), `jobs` at a time. Those a probe
+    of this process constructed (`codegen.SKIPPED`: `build_all`'s) are compiled here, one
+    thread each generating its C and waiting on its compiler; the others (a process that
+    flies after building calls this with `missing_constant_aero()`, which constructs
+    nothing) each in a fresh process running its trigger (`build_one`)."""
     if not todo:
         return []
     # longest first (the NLP Hessians, then Jacobians): the parallel build ends soonest
     order = sorted(todo, key=lambda n: (not n.endswith("_hess_l"), not n.endswith("_jac_g")))
+    here = [n for n in order if n in codegen.SKIPPED]
+    elsewhere = [n for n in order if n not in codegen.SKIPPED]
     done: list[Built] = []
-    pool = ProcessPoolExecutor(
-        max_workers=max(1, jobs), mp_context=get_context("spawn"), max_tasks_per_child=1
-    )
-    with pool:
-        pending: set[Future[Built]] = {pool.submit(build_one, n, todo[n]) for n in order}
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in finished:
-                done.append(fut.result())
-                if progress:
-                    progress(len(done), len(todo), done[-1])
+    if here:
+        with ThreadPoolExecutor(max_workers=max(1, jobs)) as threads:
+            _collect({threads.submit(_build_here, n) for n in here}, done, len(todo), progress)
+    if elsewhere:
+        pool = ProcessPoolExecutor(
+            max_workers=max(1, jobs), mp_context=get_context("spawn"), max_tasks_per_child=1
+        )
+        with pool:
+            futures = {pool.submit(build_one, n, todo[n]) for n in elsewhere}
+            _collect(futures, done, len(todo), progress)
     return done
+
+
+def _build_here(name: str) -> Built:
+    t0 = time.perf_counter()
+    try:
+        built = codegen.build_skipped(name)
+    except Exception:  # noqa: BLE001 (reported as a failed library; runs fall back to the VM)
+        built = False
+    return Built(name, "built" if built else "failed", time.perf_counter() - t0)
+
+
+def _collect(
+    pending: "set[Future[Built]]", done: list[Built], total: int, progress: Progress | None
+) -> None:
+    """Wait for `pending`, appending each outcome to `done` and reporting it as it ends."""
+    while pending:
+        finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+        for fut in finished:
+            done.append(fut.result())
+            if progress:
+                progress(len(done), total, done[-1])
 
 
 def progress_line(k: int, n: int, b: Built) -> str:

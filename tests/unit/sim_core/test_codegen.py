@@ -87,6 +87,38 @@ def test_build_only_mode_leaves_other_libraries_to_the_vm(cache, monkeypatch):
     assert codegen.STATUS["t_square"] == "skipped"
 
 
+def test_skipped_libraries_are_compiled_in_this_process_from_the_probes_functions(
+    cache, monkeypatch
+):
+    """`build_libraries` compiles what a probe of this process skipped from the functions
+    the probe constructed, in parallel threads: no process of its own, no graph built again,
+    and the library is the one `compiled_function` would build (it loads and computes)."""
+    import multiprocessing
+
+    from worker.execution.build import build_libraries
+
+    monkeypatch.setenv(codegen.ONLY_ENV, "")  # a probe: compile nothing
+    names = ["t_probe_a", "t_probe_b", "t_probe_c"]
+    for name in names:
+        codegen.compiled_function(name, _named(name))
+    assert all(codegen.STATUS[n] == "skipped" and n in codegen.SKIPPED for n in names)
+    seen: list[str] = []
+    out = build_libraries(
+        dict.fromkeys(names, "no-such-trigger"), lambda k, n, b: seen.append(b.name), jobs=2
+    )
+    assert sorted(seen) == names and {b.status for b in out} == {"built"}
+    assert not multiprocessing.active_children()
+    monkeypatch.delenv(codegen.ONLY_ENV)
+    codegen._LOADED.clear()  # as a new process
+
+    def no_build() -> ca.Function:
+        raise AssertionError("built: it must load")
+
+    for name in names:
+        f = codegen.compiled_function(name, no_build)
+        assert f.class_name() == "External" and float(f(3.0)) == 9.0
+
+
 def test_sources_digest_covers_code_and_tables_not_nn_models(tmp_path, monkeypatch):
     """A retrained NN model (weights only, never compiled) keeps the compiled code; a changed
     source or aero table does not."""
