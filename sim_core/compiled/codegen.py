@@ -123,9 +123,10 @@ def library_path(name: str, key: str = "") -> Path:
 _LOADED: dict[str, ca.Function] = {}
 # what became of each library this process asked for: cached, built, skipped or failed
 STATUS: dict[str, str] = {}
-# the libraries skipped here (ONLY_ENV naming another, "" in a probe): name -> (functions,
-# path, symbol), for `build_skipped` to compile without constructing the graphs again
-SKIPPED: dict[str, tuple[list[ca.Function], Path, str]] = {}
+# the libraries skipped here (ONLY_ENV naming another, "" in a probe): name -> path ->
+# (functions, symbol), every key of that name (e.g. both target forms of an NLP), for
+# `build_skipped` to compile without constructing the graphs again
+SKIPPED: dict[str, dict[Path, tuple[list[ca.Function], str]]] = {}
 # C generation one thread at a time (CasADi's code generator is not known to be thread
 # safe); the compilers it starts run in parallel
 _GENERATING = threading.Lock()
@@ -246,7 +247,7 @@ def compiled_function(
     fns = [fns] if isinstance(fns, ca.Function) else list(fns)
     if _skip(name):
         STATUS[name] = "skipped"
-        SKIPPED[name] = (fns, lib, symbol or name)
+        SKIPPED.setdefault(name, {})[lib] = (fns, symbol or name)
         return fns[0]
     f = _load(symbol or name, lib) if _build(fns, lib, cc) else None
     STATUS[name] = "failed" if f is None else "built"
@@ -254,13 +255,15 @@ def compiled_function(
 
 
 def build_skipped(name: str) -> bool:
-    """Compile library `name`, which this process skipped (`SKIPPED`: a probe constructed
-    its functions), from those functions: the C `compiled_function` would generate, without
-    a process of its own. Safe in threads (one generates C at a time, the compilers run in
-    parallel). True if the library is built (or was, by another process)."""
-    fns, lib, symbol = SKIPPED.pop(name)
+    """Compile library `name` (each of its keys) that this process skipped (`SKIPPED`: a
+    probe constructed its functions), from those functions: the C `compiled_function` would
+    generate, without a process of its own. Safe in threads (one generates C at a time, the
+    compilers run in parallel). True if every key is built (or was, by another process)."""
     cc = compiler()
-    built = cc is not None and _build(fns, lib, cc) and _load(symbol, lib) is not None
+    built = cc is not None
+    for lib, (fns, symbol) in SKIPPED.pop(name).items():
+        built = built and cc is not None and _build(fns, lib, cc)
+        built = built and _load(symbol, lib) is not None
     STATUS[name] = "built" if built else "failed"
     return built
 

@@ -65,3 +65,19 @@ def test_progress_line():
         "built 3/7 pc_predict in 12.3 s"
     )
     assert progress_line(1, 2, Built("x", "failed", 1.0)).startswith("FAILED to build 1/2 x")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["centaur-gto", "simple-vacuum"])
+def test_after_the_constant_aero_build_a_definitions_first_flight_builds_nothing(name):
+    """`ascent build --constant-aero` builds every library a constant-aero definition's
+    methods fly on, both target forms (a GTO's ellipse, a circle's round form): its first
+    flight by any method finds nothing to build (`missing_for`)."""
+    from sim_core.definition import load
+    from sim_core.sim.case import Case
+    from worker.definitions import DEFINITION_METHODS
+    from worker.execution.build import missing_for
+
+    out = _ascent("build", "--constant-aero")
+    assert out.returncode == 0, out.stderr
+    assert missing_for(Case.nominal(load(name).definition), DEFINITION_METHODS) == {}

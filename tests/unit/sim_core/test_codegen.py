@@ -92,7 +92,8 @@ def test_skipped_libraries_are_compiled_in_this_process_from_the_probes_function
 ):
     """`build_libraries` compiles what a probe of this process skipped from the functions
     the probe constructed, in parallel threads: no process of its own, no graph built again,
-    and the library is the one `compiled_function` would build (it loads and computes)."""
+    every key of a name (as both target forms of an NLP), and the library is the one
+    `compiled_function` would build (it loads and computes)."""
     import multiprocessing
 
     from worker.execution.build import build_libraries
@@ -101,6 +102,7 @@ def test_skipped_libraries_are_compiled_in_this_process_from_the_probes_function
     names = ["t_probe_a", "t_probe_b", "t_probe_c"]
     for name in names:
         codegen.compiled_function(name, _named(name))
+    codegen.compiled_function("t_probe_a", _named("t_probe_a"), key="round")
     assert all(codegen.STATUS[n] == "skipped" and n in codegen.SKIPPED for n in names)
     seen: list[str] = []
     out = build_libraries(
@@ -114,8 +116,8 @@ def test_skipped_libraries_are_compiled_in_this_process_from_the_probes_function
     def no_build() -> ca.Function:
         raise AssertionError("built: it must load")
 
-    for name in names:
-        f = codegen.compiled_function(name, no_build)
+    for name, key in [(n, "") for n in names] + [("t_probe_a", "round")]:
+        f = codegen.compiled_function(name, no_build, key=key)
         assert f.class_name() == "External" and float(f(3.0)) == 9.0
 
 
