@@ -18,7 +18,7 @@ from worker.definitions import resolve
 
 pytestmark = pytest.mark.slow
 
-METHODS = ("pc", "pc-optimal", "peg", "peg-delayed", "nn", "nn-thesis")
+METHODS = ("openloop", "optimize", "pc", "pc-optimal", "peg", "peg-delayed", "nn", "nn-thesis")
 
 
 @pytest.mark.parametrize("method", METHODS)

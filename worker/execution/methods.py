@@ -274,9 +274,9 @@ def run_method(
 
 # --- the methods ----------------------------------------------------------------------------------
 def run_openloop(case: Case, s: MethodSettings, aero: AeroTables | None = None) -> FlightResult:
-    """The alpha table flown open loop (default: `_default_controls`)."""
+    """The alpha table flown open loop (default: `openloop_controls`)."""
     if s.alpha_table_deg is None or s.meco_velocity_fps is None:
-        nom_table, nom_v = _default_controls(case, aero)
+        nom_table, nom_v = openloop_controls(case, s, aero)
         table = s.alpha_table_deg or nom_table
         v_meco = s.meco_velocity_fps or nom_v
     else:
@@ -284,13 +284,34 @@ def run_openloop(case: Case, s: MethodSettings, aero: AeroTables | None = None) 
     return fly_openloop(case, table, v_meco, s.step_s, aero)
 
 
-def _default_controls(case: Case, aero: AeroTables | None) -> tuple[tuple[float, ...], float]:
-    """The alpha table [deg] and MECO speed [ft/s] open loop flies by default: the nominal
-    optimum of `optimize` for the case's definition and aero."""
-    from sim_core.methods.optimize import nominal_optimum
+def openloop_controls(
+    case: Case, s: MethodSettings, aero: AeroTables | None = None
+) -> tuple[tuple[float, ...], float]:
+    """The alpha table [deg] and MECO speed [ft/s] open loop flies by default (a campaign
+    stores them once: `worker.execution.prepare.resolve_settings`). The thesis': its nominal
+    optimum, the NLP's (at `optimize_step_s`; flown at 1 s it misses the box by the steps'
+    difference, as the thesis' open loop does). A definition's: the optimum of its nominal case
+    as `optimize` flies it, refined at `step_s` into the box (`optimize_case`). ValueError if
+    that nominal case does not optimize."""
+    from sim_core.definition.loading import digest
+    from sim_core.methods.optimize import nominal_optimum, optimize_case
 
-    nom = nominal_optimum(aero, case=case).controls
-    return nom.alpha_table_deg, nom.meco_velocity_fps
+    if case.definition is None:
+        nom = nominal_optimum(aero, case=case).controls
+        return nom.alpha_table_deg, nom.meco_velocity_fps
+    key = (digest(case.definition), aero.digest if aero else "", s.optimize_step_s, s.step_s)
+    if key not in _OPENLOOP_CONTROLS:
+        nominal = Case.nominal(case.definition)
+        opt = optimize_case(nominal, aero, dt_s=s.optimize_step_s, check_step_s=s.step_s)
+        if not opt.converged:
+            raise ValueError(f"openloop: the nominal case does not optimize ({opt.reason})")
+        c = opt.controls
+        _OPENLOOP_CONTROLS[key] = (tuple(c.alpha_table_deg), float(c.meco_velocity_fps))
+    return _OPENLOOP_CONTROLS[key]
+
+
+# (definition digest, aero digest, NLP step, flown step) -> a definition's open-loop controls
+_OPENLOOP_CONTROLS: dict[tuple[str, str, float, float], tuple[tuple[float, ...], float]] = {}
 
 
 def fly_optimum(

@@ -153,27 +153,21 @@ def create_campaign(
 
 
 def resolve_settings(d: CampaignDefinition) -> CampaignDefinition:
-    """Store the open-loop alpha table and MECO velocity the campaign flies: by default the
-    nominal optimum's (of the definition's nominal case), solved once here rather than in every
-    pool process (and again after every pool rebuild); the stored definition then says exactly
-    what was flown. ValueError if the definition's nominal case does not optimize."""
+    """Store the open-loop alpha table and MECO velocity the campaign flies: by default
+    `openloop_controls` of the definition's nominal case, solved once here rather than in
+    every pool process (and again after every pool rebuild); the stored definition then says
+    exactly what was flown. ValueError if the definition's nominal case does not optimize."""
     s = d.settings
     if "openloop" not in d.methods or (s.alpha_table_deg and s.meco_velocity_fps):
         return d
-    from sim_core.methods.optimize import nominal_optimum, optimize_case
+    from worker.execution.methods import openloop_controls
 
-    case = nominal_case(d)
-    if case is None:
-        nom = nominal_optimum().controls  # the same call as run_openloop's default
-    else:
-        opt = optimize_case(case, case.aero_tables(), dt_s=s.optimize_step_s, check_step_s=s.step_s)
-        if not opt.converged:
-            raise ValueError(f"openloop: the nominal case does not optimize ({opt.reason})")
-        nom = opt.controls
+    case = nominal_case(d) or Case()
+    table, v_meco = openloop_controls(case, s, case.aero_tables())
     settings = s.model_copy(
         update={
-            "alpha_table_deg": s.alpha_table_deg or tuple(nom.alpha_table_deg),
-            "meco_velocity_fps": s.meco_velocity_fps or float(nom.meco_velocity_fps),
+            "alpha_table_deg": s.alpha_table_deg or table,
+            "meco_velocity_fps": s.meco_velocity_fps or v_meco,
         }
     )
     return d.model_copy(update={"settings": settings})
