@@ -69,7 +69,6 @@ from typing import Annotated
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
-from scipy.signal import lfilter
 
 from sim_core.models.atmosphere.profile import ALTITUDE_GRID_FT, AtmosphereProfile, us76_profile
 from sim_core.uncertainty.atmosphere_profiles import ProfileFolder
@@ -262,6 +261,8 @@ def gauss_markov_fields(white: np.ndarray, correlation_length_ft: float) -> np.n
     phi = float(np.exp(-dh_ft / correlation_length_ft))
     x = np.array(white, dtype=float, copy=True)
     x[..., 1:] *= np.sqrt(1.0 - phi * phi)
+    from scipy.signal import lfilter  # here: scipy.signal costs ~0.9 s to import
+
     return np.asarray(lfilter([1.0], [1.0, -phi], x, axis=-1), dtype=float)
 
 

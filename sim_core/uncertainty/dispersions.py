@@ -64,7 +64,6 @@ from pydantic import (
     model_validator,
 )
 from scipy.special import ndtr, ndtri
-from scipy.stats import qmc
 
 from sim_core.models import constants as C
 from sim_core.models.atmosphere.profile import ALTITUDE_GRID_FT, AtmosphereProfile, us76_profile
@@ -374,6 +373,8 @@ class Dispersions(BaseModel):
 def _latin_hypercube(seed: int, n_cases: int, d: int) -> np.ndarray:
     """The (n_cases, d) Latin hypercube of a campaign, from SeedSequence(seed)."""
     rng = np.random.default_rng(np.random.SeedSequence(seed))
+    from scipy.stats import qmc  # here: scipy.stats costs ~0.7 s to import
+
     u = qmc.LatinHypercube(d=d, rng=rng).random(n_cases)
     u.setflags(write=False)
     return u

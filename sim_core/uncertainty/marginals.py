@@ -32,7 +32,6 @@ from functools import lru_cache
 from typing import Annotated, Any, Literal
 
 import numpy as np
-import scipy.stats
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 from scipy.special import ndtr, ndtri
 
@@ -68,6 +67,8 @@ ArrayTuple = BeforeValidator(_array_as_tuple)
 @lru_cache(maxsize=256)
 def _frozen(name: str, items: tuple[tuple[str, float], ...]) -> Any:
     """The frozen scipy.stats distribution of a scipy-backed `Dispersion`."""
+    import scipy.stats  # here: ~0.7 s to import, and the normal and fixed kinds never need it
+
     p = dict(items)
     if name == "truncnorm":
         a, b = (p["low"] - p["mean"]) / p["sigma"], (p["high"] - p["mean"]) / p["sigma"]

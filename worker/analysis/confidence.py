@@ -5,8 +5,6 @@ and the order-statistic rank of a tolerance value (Wilks)."""
 import math
 from typing import Literal
 
-from scipy.stats import beta, binom
-
 MAX_TOTAL_CASES = 10**8  # search cap of `more_cases_to_decide`
 VerdictName = Literal["met", "not met", "undecided"]
 
@@ -14,6 +12,8 @@ VerdictName = Literal["met", "not met", "undecided"]
 def clopper_pearson(passes: int, n: int, confidence: float) -> tuple[float, float]:
     """One-sided Clopper-Pearson (lower, upper) bounds of the success probability, each at
     `confidence`, from `passes` successes in `n` trials (exact binomial)."""
+    from scipy.stats import beta  # here: scipy.stats costs ~0.6 s to import
+
     if n <= 0:
         return 0.0, 1.0
     k = passes
@@ -37,6 +37,8 @@ def zero_failure_cases(probability: float, confidence: float) -> int:
 
 
 def _decided_at(total: float, q_fail: float, p: float, conf: float) -> bool:
+    from scipy.stats import beta
+
     k = total * (1.0 - q_fail)  # passes at the observed rate (real-valued: beta accepts it)
     lower = 0.0 if k <= 0 else float(beta.ppf(1.0 - conf, k, total - k + 1.0))
     upper = 1.0 if k >= total else float(beta.ppf(conf, k + 1.0, total - k))
@@ -73,5 +75,7 @@ def tolerance_rank(n: int, probability: float, confidence: float) -> int | None:
     with `confidence` (the r-th largest, from below); None when n is too small."""
     if n < 1:
         return None
+    from scipy.stats import binom
+
     r = int(binom.ppf(confidence, n, probability)) + 1
     return r if r <= n else None

@@ -12,7 +12,6 @@ import warnings
 
 import numpy as np
 from pydantic import BaseModel
-from scipy.stats import bootstrap
 
 from worker.analysis.verdicts import RunRecord
 from worker.store.states import FINISHED_RUN_STATUSES, RunStatus
@@ -41,6 +40,8 @@ def running(
     n = len(values)
     if n < 2:
         return None
+    from scipy.stats import bootstrap  # here: scipy.stats costs ~0.6 s to import
+
     sizes = sorted({int(round(s)) for s in np.geomspace(2, n, min(POINTS, n - 1))})
     est, lo, hi = [], [], []
     rng = np.random.default_rng(SEED)

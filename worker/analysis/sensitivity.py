@@ -45,7 +45,6 @@ from contextlib import contextmanager
 import numpy as np
 import sqlalchemy as sa
 from pydantic import BaseModel, Field
-from scipy.stats import ks_2samp, rankdata, spearmanr
 from sqlalchemy.engine import Engine
 
 from sim_core.uncertainty.parameters import REACHABLE
@@ -207,6 +206,7 @@ def indices(x: np.ndarray, y: np.ndarray, names: list[str]) -> tuple[list[Variab
     first; and a note naming the variables SALib gave no delta for (too few distinct values
     per class)."""
     from SALib.analyze import delta, pawn
+    from scipy.stats import spearmanr  # here: scipy.stats costs ~0.6 s to import
 
     problem = {
         "num_vars": len(names),
@@ -332,6 +332,8 @@ def attribution(
     campaign_id: int,
 ) -> list[MethodAttribution]:
     """Per method: which variables sit in the tails of the bad runs, and the worst runs."""
+    from scipy.stats import ks_2samp, rankdata
+
     row_of = {int(k): i for i, k in enumerate(case_idx)}
     cols = _varying(x) if len(x) else []
     pct = (
