@@ -19,7 +19,7 @@ import pytest
 from apilib import fast_body, wait_final
 from servers import AscentServer
 
-CASES = 20  # per campaign
+CASES = 5  # per campaign: what is checked is the submits (a kill never cuts a campaign's runs)
 
 
 @dataclass
