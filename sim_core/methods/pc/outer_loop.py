@@ -8,8 +8,11 @@ inner loop's computation is modelled as one interval of latency, as in the thesi
 
 Warm starts (thesis 4.2.1): the previous interval's solution shifted by one interval
 (c2 -= dtg); when c2 runs out (below one interval) c3 is promoted to the first segment
-(c1 = c3, the remaining time split in two). A guidance interval without a solution holds the
-previous solution (shifted); MAX_FAILED_INTERVALS in a row raise GuidanceFailed.
+(c1 = c3, the remaining time split in two); the first, the nominal solution, falls back on a
+homotopy from the nominal initial state (`recovery`). A guidance interval without a solution
+holds the previous solution (shifted); MAX_FAILED_INTERVALS in a row raise GuidanceFailed,
+unless the held solution is due to close (below MIN_TIME_TO_GO_S): closing solves nothing
+more, so it flies the held solution to MECO as it would a converged one.
 
 Closing (thesis: "until a user-defined time-to-go minimum"): once the predicted time-to-go
 falls below MIN_TIME_TO_GO_S the outer loop flies the last solution's remaining sequence,
@@ -76,8 +79,9 @@ def fly_pc(case: Case, step_s: float = 1.0, aero: AeroTables | None = None) -> r
     t_start = time.perf_counter()
     p_true = flight.split_parameters(case.parameters())  # the "actual" vehicle (outer loop)
     z_warm, _ = shift_warm_start(nom.z, guidance_interval(0.0, aim))
+    x0 = case.initial_state()
     segments, log, end = pc_loop(
-        case.initial_state(), float(nom.z[0]), z_warm, nom.c4_fps, p_true, step_s, aero, aim
+        x0, float(nom.z[0]), z_warm, nom.c4_fps, p_true, step_s, aero, aim, np.array(aim.start)
     )
     x = segments[-1][0][-1]
     if end != "meco":
@@ -95,11 +99,13 @@ def pc_loop(
     step_s: float,
     aero: AeroTables | None,
     aim: Aim | None = None,
+    reference: np.ndarray | None = None,
 ) -> tuple[list[Segment], list[dict[str, Any]], str]:
     """The guidance loop of `fly_pc` from state x: theta [rad] is flown during the first
     interval, z_warm warm-starts its solve, c4 [ft/s] is the MECO velocity until a solution
-    gives one; `aim` the mission (default: the thesis'). -> (outer-loop segments (states,
-    pitch), guidance history, end reason)."""
+    gives one; `aim` the mission (default: the thesis'); `reference`: a state z_warm solves
+    from, the first solve's homotopy start (`solve_interval`). -> (outer-loop segments
+    (states, pitch), guidance history, end reason)."""
     aim = aim or aim_of(Case(), aero)
     segments: list[Segment] = []
     log: list[dict[str, Any]] = []
@@ -109,7 +115,8 @@ def pc_loop(
         t = float(x[7])
         dtg = guidance_interval(t, aim)
         t0 = time.perf_counter()
-        sol = solve_interval(x, theta, dtg, z_warm, aero, aim)
+        sol = solve_interval(x, theta, dtg, z_warm, aero, aim, reference)
+        reference = None
         entry: dict[str, Any] = {
             "time_s": t,
             "state": x.tolist(),
@@ -126,12 +133,12 @@ def pc_loop(
         else:
             failed += 1
             entry["recoveries"].append(f"no solution ({sol.reason}): previous solution held")
-            if failed >= MAX_FAILED_INTERVALS:
-                raise GuidanceFailed(
-                    f"inner loop failed {failed} intervals in a row at t = {t:.1f} s: {sol.reason}"
-                )
             z = z_warm
         tgo = dtg + z[1] + z[3]
+        if failed >= MAX_FAILED_INTERVALS and tgo >= MIN_TIME_TO_GO_S:
+            raise GuidanceFailed(
+                f"inner loop failed {failed} intervals in a row at t = {t:.1f} s: {sol.reason}"
+            )
         entry |= {
             "predicted_time_to_go_s": float(tgo),
             "predicted_meco_velocity_fps": c4,

@@ -14,6 +14,11 @@ then IPOPT's feasibility fallback), on the bounds: a pitch control stuck on its 
 -> raise the upper pitch bound; on its lower bound -> widen it; no convergence otherwise ->
 restart from the nominal pitches. MAX_RECOVERIES corrections per interval in all.
 
+Homotopy (not in the thesis): when all that fails on the first interval, whose warm start is
+the nominal solution, the solve is carried by continuation from the nominal initial state to
+the case's (`homotopy`): a start far from the nominal one can make the nominal pitch program's
+prediction dive through the surface and diverge (read as a hyperbolic orbit).
+
 Re-plan (`replan`, not in the thesis): a state far from any warm start (the NN's domain guard
 hands over wherever the networks left the vehicle) gets its first warm start from the event
 sequence's optimum from that state, IPOPT over the whole control space (`wide_bounds`) from a
@@ -22,9 +27,12 @@ descending-branch recovery above carries across the fold.
 Angles [rad] inside, [deg] in the constants' names; times [s]; altitudes [ft].
 """
 
+from dataclasses import replace
+
 import numpy as np
 
 from sim_core.methods.pc.aim import Aim
+from sim_core.methods.pc.homotopy import homotopy
 from sim_core.methods.pc.inner_loop import (
     Bounds,
     Evaluation,
@@ -122,11 +130,46 @@ def solve_interval(
     z_warm: np.ndarray,
     aero: AeroTables | None = None,
     aim: Aim | None = None,
+    reference: np.ndarray | None = None,
 ) -> Solution:
     """The inner loop of one guidance interval (thesis 4.2.1, fig. 4.6): recovery checks on
     the guess, Newton, IPOPT fallback; after a failure, bound recoveries and a retry, up to
     MAX_RECOVERIES corrections in all. Every correction is listed in `recoveries`. `aim`:
-    the mission (default: the thesis')."""
+    the mission (default: the thesis'). `reference`: a state z_warm solves from (the nominal
+    start on the first interval); if all that fails, a homotopy from it to x (`homotopy`),
+    each of its solves this one."""
+    failed = _solve_interval(x, theta0_rad, dtg_s, z_warm, aero, aim)
+    if failed.ok or reference is None:
+        return failed
+    iterations = [failed.iterations]
+
+    def solve(xs: np.ndarray, z: np.ndarray) -> tuple[bool, np.ndarray, Solution]:
+        sol = _solve_interval(xs, theta0_rad, dtg_s, z, aero, aim)
+        iterations.append(sol.iterations)
+        return sol.ok, sol.z, sol
+
+    sol, solves = homotopy(solve, reference, x, np.array(z_warm, dtype=float))
+    if sol is None:
+        note = f"homotopy from the reference state: no solution in {solves} solves"
+        return replace(failed, recoveries=[*failed.recoveries, note], iterations=sum(iterations))
+    note = f"homotopy from the reference state: solved in {solves} solves"
+    return replace(
+        sol,
+        iterations=sum(iterations),
+        method=f"homotopy, {sol.method}",
+        recoveries=[*failed.recoveries, note, *sol.recoveries],
+    )
+
+
+def _solve_interval(
+    x: np.ndarray,
+    theta0_rad: float,
+    dtg_s: float,
+    z_warm: np.ndarray,
+    aero: AeroTables | None,
+    aim: Aim | None,
+) -> Solution:
+    """`solve_interval` without the homotopy."""
     il = inner_loop(aero, aim)
     aim = il.aim
     nominal_z = nominal_solution(aero, aim).z

@@ -35,6 +35,7 @@ import numpy as np
 from sim_core.compiled import codegen
 from sim_core.methods.ipopt_options import ipopt_options
 from sim_core.methods.pc.aim import LAW_NODES, Aim, aim_of
+from sim_core.methods.pc.homotopy import homotopy
 from sim_core.methods.pc.sequence import (
     CONVERGED_STATUSES,
     N_SEG1,
@@ -393,9 +394,13 @@ def optimize_interval(
     dtg: float,
     law: np.ndarray,
     warm: bool,
+    reference: np.ndarray | None = None,
 ) -> tuple[LawSolve, list[str]]:
-    """IPOPT on one interval with the guess check and retries (no multiplier warm start, then
-    wide pitch bounds) -> (the last solve, its iterations the total; recoveries)."""
+    """IPOPT on one interval with the guess check and retries (no multiplier warm start; a
+    homotopy from `reference`, a state `law` is an optimum from (`pc.homotopy`; the nominal
+    start on the first interval), if given; then wide pitch bounds) -> (the last solve, its
+    iterations the total; recoveries)."""
+    guess = law
     law, note = ascending_guess(il, x, pa, pb, dtg, law)
     recoveries = [note] if note else []
     res = il.solve(x, pa, pb, dtg, law, warm=warm and not note)
@@ -404,6 +409,20 @@ def optimize_interval(
         recoveries.append(f"{res.status}: retried without the multiplier warm start")
         res = il.solve(x, pa, pb, dtg, law)
         its += res.iterations
+    if not res.converged and reference is not None:
+        solves: list[LawSolve] = []
+
+        def solve(xs: np.ndarray, lw: np.ndarray) -> tuple[bool, np.ndarray, LawSolve]:
+            solves.append(il.solve(xs, pa, pb, dtg, lw))
+            return solves[-1].converged, solves[-1].law, solves[-1]
+
+        found, n = homotopy(solve, reference, x, guess)
+        its += sum(r.iterations for r in solves)
+        recoveries.append(
+            f"{res.status}: homotopy from the reference state, "
+            + (f"solved in {n} solves" if found else f"no solution in {n} solves")
+        )
+        res = found or res
     if not res.converged:
         recoveries.append(f"{res.status}: retried with wide pitch bounds")
         res = il.solve(x, pa, pb, dtg, law, wide=True)

@@ -1,7 +1,8 @@
 """pc-optimal's outer loop (not in the thesis): pc's (`pc.outer_loop` on the shared
 closed-loop driver `sim_core.sim.closed_loop`: the case's true conditions, the pitch-steered
 flight model, one guidance interval of latency, closing to MECO under MIN_TIME_TO_GO_S of
-predicted time-to-go), flying the inner loop's pitch law itself,
+predicted time-to-go, where a held law is flown to MECO however many solves failed before),
+flying the inner loop's pitch law itself,
 sampled at the middle of each outer RK4 step, so each interval's command is a pitch [rad] and
 a pitch rate [rad/s]. The re-optimization schedule (IPOPT every reoptimize_every-th interval,
 Newton re-targeting between; `inner_loop` docstring) is set here.
@@ -86,6 +87,7 @@ def fly_pc_optimal(
         reoptimize_every,
         hessian_every,
         aim,
+        np.array(aim.start),
     )
     if end != "meco":
         x = segments[-1][0][-1]
@@ -104,13 +106,15 @@ def pco_loop(
     reoptimize_every: int = OPT_REOPTIMIZE_EVERY,
     hessian_every: int = OPT_HESSIAN_EVERY,
     aim: Aim | None = None,
+    reference: np.ndarray | None = None,
 ) -> tuple[list[Segment], list[dict[str, Any]], str]:
     """The guidance loop of `fly_pc_optimal` from state x: interval = (pitch at its start,
     pitch at its end [rad], its length dtg [s]) is flown first, `law` (nodes [rad], T [s],
     starting after it) warm-starts its solve, which re-targets from the inner loop's current
     multipliers and Hessian (`OptimalInnerLoop.lam_g`, `.hessian`: set them first); `aim` the
-    mission (default: the thesis'). -> (outer-loop segments (states, pitch per state),
-    guidance history, end reason)."""
+    mission (default: the thesis'); `reference`: a state `law` is an optimum from, the first
+    solve's homotopy start (`optimize_interval`). -> (outer-loop segments (states, pitch per
+    state), guidance history, end reason)."""
     il = optimal_inner_loop(aero, aim)
     aim = il.aim
     pa, pb, dtg = interval
@@ -136,11 +140,12 @@ def pco_loop(
         if not ok:
             method = "ipopt"
             (ok, sol, xe, its2, status), recs = optimize_interval(
-                il, x, pa, pb, dtg, law, bool(log)
+                il, x, pa, pb, dtg, law, bool(log), reference
             )
             its += its2
             recoveries += recs
             since_ipopt = since_hessian = 0
+        reference = None
         since_ipopt += 1
         since_hessian += 1
         if ok:
@@ -149,12 +154,12 @@ def pco_loop(
         else:
             failed += 1
             recoveries.append(f"no solution ({status}): previous law held")
-            if failed >= MAX_FAILED_INTERVALS:
-                raise GuidanceFailed(
-                    f"pc-optimal inner loop failed {failed} intervals in a row "
-                    f"at t = {t:.1f} s: {status}"
-                )
         tgo = dtg + float(law[-1])
+        if failed >= MAX_FAILED_INTERVALS and tgo >= MIN_TIME_TO_GO_S:  # (pc's closing rule)
+            raise GuidanceFailed(
+                f"pc-optimal inner loop failed {failed} intervals in a row "
+                f"at t = {t:.1f} s: {status}"
+            )
         log.append(
             {
                 "time_s": t,

@@ -1,13 +1,14 @@
 """Predictor-corrector guidance (thesis 4.2): targets, recovery checks, nominal-only inner loop."""
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sim_core.methods import pc
-from sim_core.methods.pc import sequence
+from sim_core.methods.pc import outer_loop, sequence
 from sim_core.methods.pc.aim import aim_of
 from sim_core.models import targets
 from sim_core.models.atmosphere.profile import ALTITUDE_GRID_FT, us76_profile
@@ -110,6 +111,45 @@ def test_start_below_the_inner_altitude_floor_flies_into_box():
     r = pc.fly_pc(case)
     assert r.summary.in_target_box
     assert not any("altitude floor" in rec for rec in r.details["guidance"][0]["recoveries"])
+
+
+def test_shallow_centaur_start_is_solved_by_homotopy():
+    """centaur-gto campaign case 10 (seed 0, 100 cases, Table 5.1 about its mission): a 9.0 deg
+    start (12 nominal) on an 880 s burn. The nominal solution's pitch program sank through the
+    surface in the first prediction, read as a hyperbolic orbit, the recoveries lowered the
+    pitch and pc gave up at t = 10 s. The first solve is now carried from the nominal start by
+    homotopy."""
+    case = Case.model_validate_json(
+        (DATA / "pc_centaur_gto_seed0_case10_of100_shallow_start.json").read_text()
+    )
+    r = pc.fly_pc(case, aero=case.aero_tables())
+    assert r.summary.in_target_box
+    first = r.details["guidance"][0]
+    assert first["method"].startswith("homotopy")
+    assert any("homotopy from the reference state: solved" in rec for rec in first["recoveries"])
+
+
+LATE_S = 16.0  # failing every solve whose warm start has less time-to-go: the 3rd is under 10 s
+
+
+def test_failures_due_to_close_fly_the_held_solution_to_meco(monkeypatch):
+    """MAX_FAILED_INTERVALS failed intervals in a row end a flight unless the held solution is
+    due to close (time-to-go under MIN_TIME_TO_GO_S): closing solves nothing more (centaur-gto
+    case 76's pc-optimal failed that way at t = 875 s, 7.5 s to go)."""
+    solve = outer_loop.solve_interval
+
+    def failing_late(x, theta, dtg, z_warm, *args):
+        sol = solve(x, theta, dtg, z_warm, *args)
+        if dtg + z_warm[1] + z_warm[3] < LATE_S:
+            return replace(sol, ok=False, reason="failed by the test")
+        return sol
+
+    monkeypatch.setattr(outer_loop, "solve_interval", failing_late)
+    r = pc.fly_pc(Case())
+    held = [e for e in r.details["guidance"] if any("failed by" in x for x in e["recoveries"])]
+    assert len(held) == sequence.MAX_FAILED_INTERVALS
+    assert held[-1]["predicted_time_to_go_s"] < sequence.MIN_TIME_TO_GO_S
+    assert r.summary.end_reason == "meco"
 
 
 def test_recovery_third_event_logged():

@@ -8,10 +8,13 @@ import pytest
 from sim_core.methods import pc_optimal as pco
 from sim_core.methods.optimize import optimize_case
 from sim_core.methods.pc import GuidanceFailed
+from sim_core.methods.pc.sequence import MAX_FAILED_INTERVALS, MIN_TIME_TO_GO_S
+from sim_core.methods.pc_optimal import outer_loop
 from sim_core.methods.pc_optimal.inner_loop import (
     OPT_G_SCALE,
     OPT_GUESS_FPA_DEG,
     OPT_NEWTON_TOLERANCE,
+    OptimalInnerLoop,
 )
 from sim_core.models import constants as C
 from sim_core.sim import flight
@@ -31,6 +34,11 @@ THREE_SIGMA = Case(
     flight_path_r_deg=3.75,
 )
 DISPERSED = Case(thrust_multiplier=0.95, cd_multiplier=1.4, cl_multiplier=1.4)
+# centaur-gto campaign case 10 (seed 0, 100 cases, Table 5.1 about its mission): a 9.0 deg start
+SHALLOW_CENTAUR_CASE = (
+    Path(__file__).parents[2] / "data" / "pc_centaur_gto_seed0_case10_of100_shallow_start.json"
+)
+LATE_S = 16.0  # failing every solve whose warm start has less time-to-go: the 3rd is under 10 s
 NOMINAL_GAP_LB = 5.0
 
 
@@ -98,6 +106,48 @@ def test_descending_guess_case_flies_into_the_box():
     r = pco.fly_pc_optimal(_descending_case())
     assert r.summary.reached_meco and r.summary.in_target_box
     assert any("descending branch" in rec for rec in r.details["guidance"][0]["recoveries"])
+
+
+@pytest.mark.slow
+def test_shallow_centaur_start_is_solved_by_homotopy():
+    """From the 9.0 deg start the shifted nominal law sinks through the surface in its
+    prediction; IPOPT from it and from wide bounds ran out of iterations at t = 0, 5, 10 s.
+    The first solve is now carried from the nominal start by homotopy."""
+    case = Case.model_validate_json(SHALLOW_CENTAUR_CASE.read_text())
+    r = pco.fly_pc_optimal(case, aero=case.aero_tables())
+    assert r.summary.in_target_box
+    first = r.details["guidance"][0]
+    assert any("homotopy from the reference state, solved" in x for x in first["recoveries"])
+
+
+def test_failures_due_to_close_fly_the_held_law_to_meco(monkeypatch):
+    """MAX_FAILED_INTERVALS failed intervals in a row end a flight unless the held law is due
+    to close (time-to-go under MIN_TIME_TO_GO_S): closing solves nothing more (centaur-gto
+    case 76 failed that way at t = 875 s, 7.5 s to go, the inner NLP infeasible)."""
+    retarget, optimize = OptimalInnerLoop.retarget, outer_loop.optimize_interval
+
+    def late(dtg, law):
+        return dtg + law[-1] < LATE_S
+
+    def failing_retarget(self, x, pa, pb, dtg, law):
+        res = retarget(self, x, pa, pb, dtg, law)
+        return res._replace(converged=False, status="failed by the test") if late(dtg, law) else res
+
+    def failing_optimize(il, x, pa, pb, dtg, law, *args):
+        res, recs = optimize(il, x, pa, pb, dtg, law, *args)
+        return (
+            (res._replace(converged=False, status="failed by the test"), recs)
+            if late(dtg, law)
+            else (res, recs)
+        )
+
+    monkeypatch.setattr(OptimalInnerLoop, "retarget", failing_retarget)
+    monkeypatch.setattr(outer_loop, "optimize_interval", failing_optimize)
+    r = pco.fly_pc_optimal(Case())
+    held = [e for e in r.details["guidance"] if any("failed by" in x for x in e["recoveries"])]
+    assert len(held) == MAX_FAILED_INTERVALS
+    assert held[-1]["predicted_time_to_go_s"] < MIN_TIME_TO_GO_S
+    assert r.summary.end_reason == "meco"
 
 
 def test_three_sigma_pc_optimal_in_box_or_clear_failure():
