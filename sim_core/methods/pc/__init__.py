@@ -8,6 +8,8 @@ every guidance interval; the outer loop flies the "actual" vehicle at the held p
   Newton on the squared system, IPOPT feasibility fallback, the nominal optimum.
 - `recovery`: the automatic recovery checks (thesis fig. 4.6), one interval's solve, and the
   re-plan of a far-off state.
+- `homotopy`: the continuation in the initial state that carries a first solve from the
+  nominal start to a dispersed one (pc's and pc-optimal's, not in the thesis).
 - `outer_loop`: warm starts, closing to MECO, the result (`fly_pc`), on the closed-loop
   driver every guidance method shares (`sim_core.sim.closed_loop`: the true vehicle between
   solves, `GuidanceFailed`).
