@@ -113,6 +113,7 @@ def test_start_below_the_inner_altitude_floor_flies_into_box():
     assert not any("altitude floor" in rec for rec in r.details["guidance"][0]["recoveries"])
 
 
+@pytest.mark.slow  # flies pc's constant-aero inner loop: minutes of compiling on a cold cache
 def test_shallow_centaur_start_is_solved_by_homotopy():
     """centaur-gto campaign case 10 (seed 0, 100 cases, Table 5.1 about its mission): a 9.0 deg
     start (12 nominal) on an 880 s burn. The nominal solution's pitch program sank through the
