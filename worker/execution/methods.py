@@ -276,7 +276,10 @@ def run_method(
 def run_openloop(case: Case, s: MethodSettings, aero: AeroTables | None = None) -> FlightResult:
     """The alpha table flown open loop (default: `openloop_controls`)."""
     if s.alpha_table_deg is None or s.meco_velocity_fps is None:
-        nom_table, nom_v = openloop_controls(case, s, aero)
+        try:
+            nom_table, nom_v = openloop_controls(case, s, aero)
+        except ValueError as exc:
+            raise RunFailed(str(exc)) from exc
         table = s.alpha_table_deg or nom_table
         v_meco = s.meco_velocity_fps or nom_v
     else:
@@ -289,7 +292,7 @@ def openloop_controls(
 ) -> tuple[tuple[float, ...], float]:
     """The alpha table [deg] and MECO speed [ft/s] open loop flies by default (a campaign
     stores them once: `worker.execution.prepare.resolve_settings`). The thesis': its nominal
-    optimum, the NLP's (at `optimize_step_s`; flown at 1 s it misses the box by the steps'
+    optimum, the NLP's at its 10 s step (flown at 1 s it misses the box by the steps'
     difference, as the thesis' open loop does). A definition's: the optimum of its nominal case
     as `optimize` flies it, refined at `step_s` into the box (`optimize_case`). ValueError if
     that nominal case does not optimize."""
