@@ -299,6 +299,7 @@ def compiled_nlpsol(
     key: str = "",
     hess_nlp: NlpBuilder | None = None,
     compile: bool = True,
+    jac_g_of: str | None = None,
 ) -> tuple[ca.Function, Any]:
     """IPOPT on compiled code: the NLP's f/g (with its reverse derivative), gradient,
     constraint Jacobian and Lagrangian Hessian as C (`compiled_function`), ~6x faster than
@@ -312,7 +313,9 @@ def compiled_nlpsol(
     NLP, e.g. an aero digest). `hess_nlp`: the same NLP built another way, for its Lagrangian
     Hessian only (through a step function, whose second derivatives are small C, while the
     first derivatives keep the graph they are bit for bit from). compile=False: CasADi's
-    virtual machine (`compiled_function`)."""
+    virtual machine (`compiled_function`). `jac_g_of`: the name of another NLP with the same
+    x, p and g (only f differs), whose constraint-Jacobian library this one loads rather
+    than compiling the same C again."""
     made: dict[str, Any] = {}
 
     def nlp_dict() -> dict[str, Any]:
@@ -341,16 +344,18 @@ def compiled_nlpsol(
             made["hess"] = ca.nlpsol(name + "_hess", "ipopt", hess_nlp(), opts)
         return made["hess"]
 
-    def derived(part: str, solver: Callable[[], ca.Function] = base) -> ca.Function:
+    def derived(
+        part: str, solver: Callable[[], ca.Function] = base, owner: str = name
+    ) -> ca.Function:
         fn_name = "nlp_" + part
         return compiled_function(
-            f"{name}_{part}", lambda: solver().get_function(fn_name), key, fn_name
+            f"{owner}_{part}", lambda: solver().get_function(fn_name), key, fn_name
         )
 
     fg_c = compiled_function(name + "_fg", fg, key)
     parts = {
         "grad_f": derived("grad_f"),
-        "jac_g": derived("jac_g"),
+        "jac_g": derived("jac_g", owner=jac_g_of or name),
         "hess_lag": derived("hess_l", hess_base),
     }
     solver = ca.nlpsol(name + "_c", "ipopt", fg_c, opts | parts | {"calc_lam_p": False})

@@ -113,8 +113,14 @@ class InnerLoop:
         self.feasibility, _ = codegen.compiled_nlpsol(
             "pc_feasibility", self._feasibility_nlp, opts, key, lambda: self._feasibility_nlp(True)
         )
+        # the same residual constraints as the feasibility NLP: its Jacobian's library
         self.optimal, _ = codegen.compiled_nlpsol(
-            "pc_sequence_optimum", self._optimal_nlp, opts, key, lambda: self._optimal_nlp(True)
+            "pc_sequence_optimum",
+            self._optimal_nlp,
+            opts,
+            key,
+            lambda: self._optimal_nlp(True),
+            jac_g_of="pc_feasibility",
         )
         self._last: tuple[bytes, Evaluation] | None = None  # eval's last (inputs, prediction)
 
