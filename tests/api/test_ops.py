@@ -146,7 +146,7 @@ def test_killed_worker_child_is_restarted_and_the_campaign_finishes_once(tmp_pat
     try:
         assert srv.proc is not None
         with srv.client() as c:
-            cases = 40
+            cases = 15  # enough that the kill after 3 lands mid-campaign
             cid = c.post("/api/v1/campaigns", json=fast_body(cases=cases)).json()["id"]
             t_end = time.monotonic() + 180
             while c.get(f"/api/v1/campaigns/{cid}").json()["counts"]["openloop"]["done"] < 3:

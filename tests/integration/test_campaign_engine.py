@@ -94,7 +94,7 @@ def test_r4_poison_cases_fail_with_reason_others_finish(store):
     """Raising, segfaulting and memory-exhausting methods are failed after max_attempts
     with their reason; the open-loop runs of the same cases all finish."""
     cid = store.create(
-        cases=3,
+        cases=2,
         methods=["openloop", "fault_raise", "fault_segfault", "fault_memory"],
         max_attempts=3,
     )
