@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from bench import docs_table
+from worker.execution.build import build_order
 
 ASCENT = [sys.executable, "-m", "service.cli"]
 WAYS = ("step", "unrolled", "step-sx-spline", "unrolled-mx-spline", "mapaccum", "multiple-shooting")
@@ -106,9 +107,7 @@ def cold_each(jobs: int = 2) -> None:
             w, c, _ = _cpu_run([sys.executable, "-c", code], env)
             cpu[name] = c
             print(f"  {name:30s} {c:6.1f} s CPU {w:6.1f} s wall", flush=True)
-        # ascent build's order (worker.execution.build.build_all): Hessians, then Jacobians, then
-        # the rest
-        order = sorted(todo, key=lambda n: (not n.endswith("_hess_l"), not n.endswith("_jac_g")))
+        order = build_order(todo)  # ascent build's
         ends = [0.0] * jobs
         for name in order:
             heapq.heappush(ends, heapq.heappop(ends) + cpu[name])

@@ -194,6 +194,12 @@ def build_all(
     return build_libraries(probe(names), progress, jobs)
 
 
+def build_order(names: Sequence[str] | dict[str, str]) -> list[str]:
+    """The libraries in the order they are built: the longest first (the NLP Hessians, then
+    the Jacobians, then the rest), so that a parallel build ends soonest."""
+    return sorted(names, key=lambda n: (not n.endswith("_hess_l"), not n.endswith("_jac_g")))
+
+
 def build_libraries(
     todo: dict[str, str], progress: Progress | None = None, jobs: int = 2
 ) -> list[Built]:
@@ -204,8 +210,7 @@ def build_libraries(
     nothing) each in a fresh process running its trigger (`build_one`)."""
     if not todo:
         return []
-    # longest first (the NLP Hessians, then Jacobians): the parallel build ends soonest
-    order = sorted(todo, key=lambda n: (not n.endswith("_hess_l"), not n.endswith("_jac_g")))
+    order = build_order(todo)
     here = [n for n in order if n in codegen.SKIPPED]
     elsewhere = [n for n in order if n not in codegen.SKIPPED]
     done: list[Built] = []
