@@ -156,6 +156,7 @@ def test_long_feasibility_cuts_hand_over_and_save_the_weight(model):
     assert r.summary.in_target_box and r.summary.injected_weight_lb > 54_300.0
 
 
+@pytest.mark.slow  # pc flown from t = 260 s until 3 intervals fail, ~25 s: `make test-slow`
 def test_hand_over_falls_back_to_pc_when_pc_optimal_finds_no_first_law(model):
     """Stress case 17 flown on the nominal's pitch fit to t = 260 s (no guard): from there
     pc-optimal's first solve is infeasible even with wide pitch bounds, so the hand-over goes

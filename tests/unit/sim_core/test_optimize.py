@@ -75,6 +75,7 @@ def test_free_control_optimum_is_never_below_the_table(nominal):
     print(f"parameterization gap: {free.gap_lb:.1f} lb")
 
 
+@pytest.mark.slow  # 19 IPOPT solves, ~25 s: `make test-slow`
 def test_unreachable_orbit_fails_clearly_and_quickly(nominal):
     out = optimize.optimize_case(Case(thrust_multiplier=0.5))
     assert not out.converged
